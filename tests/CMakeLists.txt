@@ -1,0 +1,26 @@
+# GoogleTest suites, one folder per library under test. Tests find third-party data through
+# HEADTRACK_SHARED_DATA (defaults to ../shared/data beside the repository).
+include(GoogleTest)
+
+function(headtrack_test name)
+  cmake_parse_arguments(ARG "" "TIMEOUT" "SOURCES;DEPS;LABELS" ${ARGN})
+  add_executable(${name} ${ARG_SOURCES})
+  target_link_libraries(${name} PRIVATE ${ARG_DEPS} GTest::gtest GTest::gtest_main)
+  target_compile_definitions(${name} PRIVATE
+    HEADTRACK_SHARED_DATA_DIR="${HEADTRACK_SHARED_DATA_DIR}"
+    HEADTRACK_SOURCE_DIR="${PROJECT_SOURCE_DIR}"
+    HEADTRACK_BINARY_DIR="${PROJECT_BINARY_DIR}")
+  set_target_properties(${name} PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${PROJECT_BINARY_DIR}/tests)
+  headtrack_warnings(${name})
+  if(NOT ARG_TIMEOUT)
+    set(ARG_TIMEOUT 120)
+  endif()
+  gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60
+    PROPERTIES TIMEOUT ${ARG_TIMEOUT} LABELS "${ARG_LABELS}" SKIP_RETURN_CODE 77)
+endfunction()
+
+foreach(suite core io eval sim pipeline process daemon)
+  if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
+    add_subdirectory(${suite})
+  endif()
+endforeach()
