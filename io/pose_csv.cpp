@@ -1,0 +1,1 @@
+#include "io/pose_csv.hpp"
