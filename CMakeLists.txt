@@ -26,6 +26,7 @@ find_package(Threads REQUIRED)
 set(HEADTRACK_SHARED_DATA_DIR "${PROJECT_SOURCE_DIR}/../shared/data" CACHE PATH "Third-party test data")
 
 add_subdirectory(pipeline)
+add_subdirectory(config)
 add_subdirectory(io)
 add_subdirectory(tools)
 

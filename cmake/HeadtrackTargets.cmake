@@ -1,9 +1,9 @@
 # Per-target warning policy: warnings are errors for our own targets only, never global flags,
+# (-Wnull-dereference is left out: GCC 12 reports false positives inside libstdc++ at -O2)
 # so third-party headers (OpenCV, Eigen, Ceres) are included as SYSTEM and do not break builds.
 function(headtrack_warnings target)
   target_compile_options(${target} PRIVATE -Wall -Wextra -Wpedantic -Wshadow -Wnon-virtual-dtor
-                                           -Wold-style-cast -Wcast-align -Woverloaded-virtual
-                                           -Wnull-dereference -Werror)
+                                           -Wold-style-cast -Wcast-align -Woverloaded-virtual -Werror)
 endfunction()
 
 # headtrack_library(NAME SOURCES... [DEPS ...]): a static library whose headers are included as

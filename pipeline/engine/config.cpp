@@ -1,0 +1,56 @@
+// Registration of every engine parameter: key, range, unit, meaning.
+#include "pipeline/engine/config.hpp"
+
+namespace headtrack {
+
+void EngineConfig::register_into(ConfigSchema& s) {
+  s.add("detector.type", &detector.type, {"sift"}, "feature detector (SIFT, Lowe 2004)");
+  s.add("detector.max_features", &detector.max_features, 0, 100000, "", "strongest features kept per image, 0 = all");
+  s.add("detector.octave_layers", &detector.octave_layers, 1, 8, "", "SIFT layers per octave");
+  s.add("detector.contrast_threshold", &detector.contrast_threshold, 0.001, 0.2, "", "SIFT contrast threshold");
+  s.add("detector.edge_threshold", &detector.edge_threshold, 1, 100, "", "SIFT edge threshold");
+  s.add("detector.sigma", &detector.sigma, 0.5, 5, "px", "SIFT base blur");
+
+  s.add("masks.strip_px", &masks.strip_px, 0, 10000, 4, 64, "px", "strip mask [top, bottom, left, right], for all cameras or 4 per camera");
+  s.add("masks.image_dir", &masks.image_dir, {}, "folder of camN.png masks (non-zero pixels are used); empty = none");
+  s.add("masks.facial", &masks.facial, "facial mask: convex hull of the reprojected facial landmarks at the latest pose");
+  s.add("masks.face_landmarks", &masks.face_landmarks, {}, "facial landmark CSV (name,x,y,z in metres, rig frame at the reference); empty = dataset head_model/face_landmarks.csv");
+  s.add("masks.facial_margin_px", &masks.facial_margin_px, 0, 500, "px", "growth of the facial hull");
+  s.add("masks.volume", &masks.volume, {"auto", "sphere", "none"}, "working-volume gate for new landmarks");
+  s.add("masks.volume_center_m", &masks.volume_center_m, -100, 100, 3, 3, "m", "sphere centre in the rig frame (volume: sphere)");
+  s.add("masks.volume_radius_m", &masks.volume_radius_m, 0.01, 100, "m", "sphere radius (sphere, and auto around the head)");
+
+  s.add("cross_view.ratio", &cross_view.ratio, 0.1, 1.0, "", "ratio test between views");
+  s.add("cross_view.epipolar_px", &cross_view.epipolar_px, 0.1, 50, "px", "epipolar distance limit");
+  s.add("cross_view.mutual", &cross_view.mutual, "require mutual best matches between views");
+  s.add("cross_view.max_reprojection_px", &cross_view.max_reprojection_px, 0.1, 20, "px", "triangulation reprojection limit");
+  s.add("cross_view.min_angle_deg", &cross_view.min_angle_deg, 0, 90, "deg", "smallest triangulation angle");
+
+  s.add("database.ratio", &database.ratio, 0.1, 1.0, "", "ratio test for frame-to-database matches");
+  s.add("database.search_radius_px", &database.search_radius_px, 1, 500, "px", "guided search radius around predicted projections");
+  s.add("database.max_descriptor_distance", &database.max_descriptor_distance, 0.05, 2, "", "largest accepted descriptor distance (unit-norm descriptors)");
+  s.add("database.max_landmarks", &database.max_landmarks, 100, 10000000, "", "database size limit; the least reliable landmarks are replaced");
+  s.add("database.frame_cap", &database.frame_cap, 0, 100000000, "frames", "no new landmarks after this frame (f_c); 0 = never cap");
+  s.add("database.auto_prune", &database.auto_prune, "remove landmarks that match more than one image feature");
+  s.add("database.auto_update", &database.auto_update, "refresh a landmark's position when it is re-observed");
+  s.add("database.unreliable_min_matches", &database.unreliable_min_matches, 1, 1000, "", "matches before a landmark's reliability is judged");
+  s.add("database.unreliable_outlier_ratio", &database.unreliable_outlier_ratio, 0, 1, "", "outlier fraction above which a landmark is removed");
+  s.add("database.new_landmark_min_separation_px", &database.new_landmark_min_separation_px, 0, 50, "px", "new landmarks closer than this to a known one are not added");
+
+  s.add("pose.iterations", &pose.iterations, 1, 100, "", "Gauss-Newton iterations");
+  s.add("pose.absolute_from_iteration", &pose.absolute_from_iteration, 0, 100, "", "first iteration using the absolute threshold");
+  s.add("pose.zscore_threshold", &pose.zscore_threshold, 1, 20, "", "modified z-score outlier limit (early iterations)");
+  s.add("pose.absolute_threshold_px", &pose.absolute_threshold_px, 0.1, 50, "px", "residual limit (late iterations)");
+  s.add("pose.min_inliers", &pose.min_inliers, 3, 10000, "", "fewest inliers for a tracked pose");
+  s.add("pose.max_rms_px", &pose.max_rms_px, 0.01, 50, "px", "RMS reprojection error above which a pose is suspect");
+  s.add("pose.suspect_outlier_fraction", &pose.suspect_outlier_fraction, 0, 1, "", "outlier fraction above which a pose is suspect (non-rigid motion)");
+  s.add("pose.jump_max_deg", &pose.jump_max_deg, 0.1, 180, "deg", "largest rotation change between frames");
+  s.add("pose.jump_max_mm", &pose.jump_max_mm, 0.1, 1000, "mm", "largest translation change between frames");
+  s.add("pose.ransac_threshold_px", &pose.ransac_threshold_px, 0.1, 50, "px", "inlier limit for relocalisation");
+  s.add("pose.ransac_iterations", &pose.ransac_iterations, 10, 100000, "", "RANSAC hypotheses for relocalisation");
+  s.add("pose.max_condition", &pose.max_condition, 10, 1e16, "", "JtJ condition number above which a pose is ill-conditioned");
+
+  s.add("engine.threads", &threads, 0, 64, "", "worker threads for detection (0 = one per core)");
+}
+
+}  // namespace headtrack

@@ -1,0 +1,83 @@
+// The pose engine's parameters, with defaults from the papers (Kyme 2018, Kyme 2020) and the
+// open Python ancestor (REFERENCE.md §1.9). Registered into the shared ConfigSchema.
+#pragma once
+
+#include <string>
+#include <vector>
+
+#include "config/config_schema.hpp"
+
+namespace headtrack {
+
+struct DetectorConfig {
+  std::string type = "sift";
+  int max_features = 2000;          // per image, strongest kept (0 = all)
+  int octave_layers = 3;            // Lowe 2004
+  double contrast_threshold = 0.02;  // lower than Lowe's 0.04: skin texture is low contrast
+  double edge_threshold = 10;
+  double sigma = 1.6;
+};
+
+struct MaskConfig {
+  // Strip mask (Kyme 2018 §2.3.1.1): rows/columns ignored at [top, bottom, left, right], either 4
+  // values for every camera or 4 per camera in camera order.
+  std::vector<double> strip_px{0, 0, 0, 0};
+  std::string image_dir;       // optional camN.png masks (non-zero = use) in this folder
+  bool facial = false;         // facial mask (Kyme 2018 §2.3.1.2)
+  std::string face_landmarks;  // CSV of facial landmarks (head frame at the reference); "" = dataset's
+  double facial_margin_px = 25;
+  // Working-volume gate for new landmarks: "auto" (sphere where the views converge, following
+  // the head once the map exists), "sphere" (volume_center/volume_radius_m), "none".
+  std::string volume = "auto";
+  std::vector<double> volume_center_m{0, 0, 0};
+  double volume_radius_m = 0.15;
+};
+
+struct CrossViewConfig {
+  double ratio = 0.75;            // Lowe ratio among epipolar candidates
+  double epipolar_px = 2.0;       // Kyme 2018 §2.1.4 epipolar constraint
+  bool mutual = true;             // mutual best match
+  double max_reprojection_px = 1.5;
+  double min_angle_deg = 1.0;     // smallest triangulation angle
+};
+
+struct DatabaseConfig {
+  double ratio = 0.8;             // ratio test inside the guided search window
+  double search_radius_px = 12;   // around the predicted projection of a landmark
+  double max_descriptor_distance = 0.45;  // relative to descriptor norm (SIFT L2 after normalising)
+  int max_landmarks = 20000;
+  int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks after this frame (0 = never)
+  bool auto_prune = false;        // Kyme 2018 §2.3.2: drop landmarks matching > 1 image feature
+  bool auto_update = true;        // Kyme 2018 §2.3.3.2: refresh position on re-observation (best, test 6B)
+  int unreliable_min_matches = 6; // prune landmarks that were outliers in most of >= N matches
+  double unreliable_outlier_ratio = 0.5;
+  double new_landmark_min_separation_px = 2.0;  // a new landmark must not duplicate a projected one
+};
+
+struct PoseConfig {
+  int iterations = 10;               // ancestor: 10 Gauss-Newton iterations
+  int absolute_from_iteration = 6;   // Kyme 2018 §2.1.4 two-stage rejection; ancestor index 6
+  double zscore_threshold = 3.5;     // Iglewicz & Hoaglin modified z-score
+  double absolute_threshold_px = 2.0;  // Kyme 2018 §2.1.4
+  int min_inliers = 8;
+  double max_rms_px = 1.0;           // above: suspect
+  double suspect_outlier_fraction = 0.4;  // many outliers: non-rigid motion suspected
+  double jump_max_deg = 10;          // ancestor pose-jump gate, per frame
+  double jump_max_mm = 20;
+  double ransac_threshold_px = 3.0;
+  int ransac_iterations = 400;
+  double max_condition = 1e8;        // JtJ condition number above: ill-conditioned
+};
+
+struct EngineConfig {
+  DetectorConfig detector;
+  MaskConfig masks;
+  CrossViewConfig cross_view;
+  DatabaseConfig database;
+  PoseConfig pose;
+  int threads = 0;  // worker threads for per-camera detection (0 = one per core)
+
+  void register_into(ConfigSchema& schema);
+};
+
+}  // namespace headtrack

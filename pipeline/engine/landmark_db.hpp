@@ -1,0 +1,77 @@
+// The landmark database (Kyme 2018 fig. 1): 3D landmarks in the reference pose with their SIFT
+// descriptors and reliability statistics; saved and loaded so a subject's map can be reused.
+#pragma once
+
+#include <Eigen/Core>
+#include <cstdint>
+#include <filesystem>
+#include <memory>
+#include <opencv2/core.hpp>
+#include <opencv2/flann.hpp>
+#include <vector>
+
+#include "pipeline/core/result.hpp"
+
+namespace headtrack {
+
+struct Landmark {
+  Eigen::Vector3d X_ref = Eigen::Vector3d::Zero();  // rig frame at the reference pose, metres
+  int64_t id = 0;
+  int first_frame = 0;
+  int last_matched_frame = -1;
+  int observations = 0;   // times its position was (re)triangulated
+  int matched = 0;        // frames in which it was matched to an image feature
+  int inliers = 0;        // frames in which it was a pose inlier
+  int multi_matches = 0;  // frames in which it matched more than one image feature
+  bool alive = true;
+  int desc_begin = 0, desc_count = 0;  // rows in LandmarkDatabase::descriptors()
+};
+
+class LandmarkDatabase {
+ public:
+  explicit LandmarkDatabase(int descriptor_dims = 128) : dims_(descriptor_dims) {}
+
+  // Adds a landmark with 1..n descriptor rows (CV_32F, dims columns). Returns its index.
+  int add(const Eigen::Vector3d& X_ref, const cv::Mat& descriptor_rows, int frame);
+  void remove(int index);  // marks dead; compact() reclaims
+  // Removes dead landmarks and renumbers; invalidates indices.
+  void compact();
+
+  size_t size() const { return landmarks_.size(); }
+  size_t alive_count() const { return alive_; }
+  int dims() const { return dims_; }
+  Landmark& operator[](size_t i) { return landmarks_[i]; }
+  const Landmark& operator[](size_t i) const { return landmarks_[i]; }
+  const std::vector<Landmark>& landmarks() const { return landmarks_; }
+  const cv::Mat& descriptors() const { return descriptors_; }
+  // Smallest squared descriptor distance between a row and a landmark's descriptors.
+  float min_distance2(int index, const float* descriptor) const;
+
+  // Approximate nearest-neighbour index over all descriptor rows (for relocalisation). Rebuilt
+  // lazily when the database changed by more than 10 % since the last build.
+  struct Neighbour {
+    int landmark = -1;
+    float distance2 = 0;
+  };
+  // k = 2 nearest distinct landmarks for each query row.
+  void knn2(const cv::Mat& queries, std::vector<std::array<Neighbour, 2>>& out);
+
+  Result<void> save(const std::filesystem::path& file) const;
+  static Result<LandmarkDatabase> load(const std::filesystem::path& file);
+
+ private:
+  void rebuild_index();
+
+  int dims_;
+  std::vector<Landmark> landmarks_;
+  cv::Mat descriptors_;           // rows of every landmark, contiguous per landmark
+  std::vector<int> desc_owner_;   // landmark index of each descriptor row
+  size_t alive_ = 0;
+  int64_t next_id_ = 1;
+  std::unique_ptr<cv::flann::Index> index_;
+  size_t indexed_rows_ = 0;
+  cv::Mat indexed_descriptors_;  // the matrix the index refers to
+  std::vector<int> indexed_owner_;
+};
+
+}  // namespace headtrack

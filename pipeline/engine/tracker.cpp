@@ -1,0 +1,573 @@
+// Tracker: the per-frame method of Kyme 2018 §2.1.3–2.1.4 / Kyme 2020 §2.A with the options of
+// Kyme 2018 §2.3 (masks, pruning, landmark updating, frame cap).
+#include "pipeline/engine/tracker.hpp"
+
+#include <algorithm>
+#include <atomic>
+#include <chrono>
+#include <Eigen/Eigenvalues>
+#include <cmath>
+#include <opencv2/imgcodecs.hpp>
+#include <opencv2/imgproc.hpp>
+#include <thread>
+
+#include "pipeline/core/rigid.hpp"
+#include "pipeline/estimation/ransac.hpp"
+#include "pipeline/estimation/se3.hpp"
+
+namespace headtrack {
+namespace {
+
+using Clock = std::chrono::steady_clock;
+double ms_since(Clock::time_point t0) {
+  return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
+}
+
+// Least-squares point closest to every optical axis; nullopt for (near-)parallel axes, where the
+// views do not converge on a working volume (e.g. a forward-looking stereo rig such as EuRoC's).
+std::optional<Eigen::Vector3d> convergence_point(const Rig& rig) {
+  if (rig.cameras.size() < 2) return std::nullopt;
+  Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
+  Eigen::Vector3d b = Eigen::Vector3d::Zero();
+  for (const auto& cam : rig.cameras) {
+    const Eigen::Vector3d d = cam.T_rig_cam.linear().col(2).normalized();
+    const Eigen::Matrix3d P = Eigen::Matrix3d::Identity() - d * d.transpose();
+    A += P;
+    b += P * cam.center_rig();
+  }
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(A);
+  // Smallest eigenvalue ~ sin^2 of the axes' spread: below ~5 deg the point is ill-defined.
+  if (eig.eigenvalues()(0) < 0.01 * double(rig.cameras.size())) return std::nullopt;
+  const Eigen::Vector3d x = A.ldlt().solve(b);
+  for (const auto& cam : rig.cameras)
+    if ((cam.T_rig_cam.inverse() * x).z() <= 0) return std::nullopt;
+  return x;
+}
+
+}  // namespace
+
+std::string describe_flags(uint32_t flags) {
+  static const std::pair<uint32_t, const char*> names[] = {
+      {kFlagInsufficientPoints, "insufficient_points"}, {kFlagIllConditioned, "ill_conditioned"},
+      {kFlagHighVelocity, "high_velocity"}, {kFlagNonRigidSuspected, "non_rigid_suspected"},
+      {kFlagJumpRejected, "jump_rejected"}, {kFlagRelocalized, "relocalized"},
+      {kFlagReferenceSet, "reference_set"}, {kFlagHighResidual, "high_residual"},
+      {kFlagNoPrediction, "no_prediction"}};
+  std::string out;
+  for (const auto& [bit, name] : names)
+    if (flags & bit) out += (out.empty() ? "" : "|") + std::string(name);
+  return out;
+}
+
+Tracker::Tracker(Rig rig, EngineConfig config)
+    : rig_(std::move(rig)),
+      config_(std::move(config)),
+      cross_view_(rig_, config_.cross_view),
+      cameras_(estimation::make_pinhole_cameras(rig_)) {
+  const size_t n = rig_.cameras.size();
+  for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
+  static_masks_.resize(n);
+  facial_masks_.resize(n);
+  const auto& strip = config_.masks.strip_px;
+  for (size_t c = 0; c < n; ++c) {
+    const auto& cam = rig_.cameras[c];
+    cv::Mat m(cam.height, cam.width, CV_8U, cv::Scalar(255));
+    const size_t base = strip.size() >= 4 * n ? 4 * c : 0;
+    if (strip.size() >= base + 4) {
+      const int top = static_cast<int>(strip[base]), bottom = static_cast<int>(strip[base + 1]);
+      const int left = static_cast<int>(strip[base + 2]), right = static_cast<int>(strip[base + 3]);
+      if (top > 0) m.rowRange(0, std::min(top, cam.height)).setTo(0);
+      if (bottom > 0) m.rowRange(std::max(0, cam.height - bottom), cam.height).setTo(0);
+      if (left > 0) m.colRange(0, std::min(left, cam.width)).setTo(0);
+      if (right > 0) m.colRange(std::max(0, cam.width - right), cam.width).setTo(0);
+    }
+    if (!config_.masks.image_dir.empty()) {
+      const auto file = std::filesystem::path(config_.masks.image_dir) / (cam.name + ".png");
+      cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+      if (img.size() == m.size()) m &= (img > 0);
+    }
+    static_masks_[c] = m;
+  }
+  if (config_.masks.volume == "auto") volume_center_rig_ = convergence_point(rig_);
+  if (config_.masks.volume == "sphere")
+    volume_center_rig_ = Eigen::Vector3d(config_.masks.volume_center_m[0],
+                                         config_.masks.volume_center_m[1],
+                                         config_.masks.volume_center_m[2]);
+}
+
+void Tracker::set_face_landmarks(std::vector<FaceLandmark> landmarks) {
+  face_landmarks_ = std::move(landmarks);
+  if (config_.masks.facial) update_facial_masks(last_M_);
+}
+
+void Tracker::set_mask_image(int camera, cv::Mat mask) {
+  if (camera < 0 || camera >= static_cast<int>(static_masks_.size())) return;
+  if (mask.size() == static_masks_[size_t(camera)].size()) static_masks_[size_t(camera)] &= (mask > 0);
+}
+
+cv::Mat Tracker::mask_for(int camera) const {
+  const cv::Mat& s = static_masks_[size_t(camera)];
+  const cv::Mat& f = facial_masks_[size_t(camera)];
+  if (f.empty()) return s;
+  return s & f;
+}
+
+void Tracker::update_facial_masks(const Eigen::Isometry3d& M) {
+  if (!config_.masks.facial || face_landmarks_.size() < 3) return;
+  for (size_t c = 0; c < rig_.cameras.size(); ++c) {
+    const auto& cam = rig_.cameras[c];
+    std::vector<cv::Point> pts;
+    for (const auto& l : face_landmarks_)
+      if (auto px = cam.project_rig(M * l.X_ref)) pts.emplace_back(int(px->x()), int(px->y()));
+    if (pts.size() < 3) {
+      facial_masks_[c] = cv::Mat();  // face not in this view: do not restrict
+      continue;
+    }
+    std::vector<cv::Point> hull;
+    cv::convexHull(pts, hull);
+    cv::Mat m(cam.height, cam.width, CV_8U, cv::Scalar(0));
+    cv::fillConvexPoly(m, hull, cv::Scalar(255));
+    const int r = static_cast<int>(config_.masks.facial_margin_px);
+    if (r > 0)
+      cv::dilate(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+    facial_masks_[c] = m;
+  }
+}
+
+void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
+  out = FrameFeatures{};
+  if (image.empty()) return;
+  detectors_[size_t(camera)]->detect(image, mask_for(camera), out);
+  compute_ideal_pixels(rig_.cameras[size_t(camera)], out);
+}
+
+Result<void> Tracker::load_database(const std::filesystem::path& file) {
+  auto db = LandmarkDatabase::load(file);
+  if (!db) return db.error();
+  db_ = std::move(*db);
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const auto& l : db_.landmarks()) sum += l.X_ref;
+  if (db_.size() > 0) map_centroid_ref_ = sum / double(db_.size());
+  reset_tracking();
+  return {};
+}
+
+void Tracker::reset_tracking() {
+  history_.clear();
+  last_good_frame_ = -1;
+}
+
+std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
+  if (history_.empty()) return std::nullopt;
+  const History& b = history_.back();
+  if (history_.size() < 2) return b.M;
+  const History& a = history_[history_.size() - 2];
+  const double dt_ab = double(b.t_ns - a.t_ns), dt_bn = double(t_ns - b.t_ns);
+  if (dt_ab <= 0) return b.M;
+  // Constant velocity on SE(3): repeat the last relative motion, scaled to the time step.
+  const estimation::Vector6d xi = estimation::se3_log(b.M * a.M.inverse()) * (dt_bn / dt_ab);
+  return estimation::se3_exp(xi) * b.M;
+}
+
+estimation::PoseSolverOptions Tracker::solver_options() const {
+  estimation::PoseSolverOptions o;
+  o.max_iterations = config_.pose.iterations;
+  o.absolute_from_iteration = config_.pose.absolute_from_iteration;
+  o.z_threshold = config_.pose.zscore_threshold;
+  o.absolute_threshold_px = config_.pose.absolute_threshold_px;
+  o.min_inliers = config_.pose.min_inliers;
+  o.max_condition_number = config_.pose.max_condition;
+  return o;
+}
+
+void Tracker::guided_match(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                           double radius_px, std::vector<estimation::Correspondence>& corr,
+                           std::vector<std::array<int, 2>>& corr_feature) const {
+  corr.clear();
+  corr_feature.clear();
+  const float max_d2 = static_cast<float>(config_.database.max_descriptor_distance *
+                                          config_.database.max_descriptor_distance);
+  const float ratio2 = static_cast<float>(config_.database.ratio * config_.database.ratio);
+  const int dims = db_.dims();
+  struct Claim {
+    int landmark, feature;
+  };
+  for (size_t c = 0; c < features.size(); ++c) {
+    const FrameFeatures& f = features[c];
+    if (f.size() == 0) continue;
+    FeatureGrid grid;
+    const auto& pc = cameras_[c];
+    grid.build(f.ideal_px, pc.width, pc.height, static_cast<int>(std::max(8.0, radius_px)));
+    std::vector<Claim> claims;
+    std::vector<int> claim_count(f.size(), 0);
+    for (size_t li = 0; li < db_.size(); ++li) {
+      const Landmark& l = db_[li];
+      if (!l.alive) continue;
+      const Eigen::Vector3d p_cam = pc.to_cam(M * l.X_ref);
+      if (p_cam.z() <= 1e-6) continue;
+      const Eigen::Vector2d px = pc.project(p_cam);
+      if (px.x() < -radius_px || px.y() < -radius_px || px.x() > pc.width + radius_px ||
+          px.y() > pc.height + radius_px)
+        continue;
+      float best = max_d2 * 4, second = max_d2 * 4;
+      int arg = -1;
+      grid.for_each_near(px, radius_px, [&](int idx) {
+        const float d = db_.min_distance2(static_cast<int>(li), f.descriptors.ptr<float>(idx));
+        if (d < best) {
+          second = best;
+          best = d;
+          arg = idx;
+        } else if (d < second) {
+          second = d;
+        }
+      });
+      (void)dims;
+      if (arg < 0 || best > max_d2) continue;
+      if (!(best < ratio2 * second)) continue;
+      claims.push_back({static_cast<int>(li), arg});
+      ++claim_count[size_t(arg)];
+    }
+    for (const auto& cl : claims) {
+      // Multiple-match filter (Kyme 2020 §2.A a): an image feature claimed by several landmarks
+      // is ambiguous; none of the claims is used.
+      if (claim_count[size_t(cl.feature)] > 1) continue;
+      corr.push_back({static_cast<int>(c), f.ideal_px[size_t(cl.feature)],
+                      db_[size_t(cl.landmark)].X_ref, cl.landmark});
+      corr_feature.push_back({static_cast<int>(c), cl.feature});
+    }
+  }
+}
+
+std::optional<Eigen::Isometry3d> Tracker::relocalise(const std::vector<FrameFeatures>& features) {
+  std::vector<estimation::Correspondence> corr;
+  const float max_d2 = static_cast<float>(config_.database.max_descriptor_distance *
+                                          config_.database.max_descriptor_distance);
+  const float ratio2 = static_cast<float>(config_.database.ratio * config_.database.ratio);
+  std::vector<std::array<LandmarkDatabase::Neighbour, 2>> nn;
+  for (size_t c = 0; c < features.size(); ++c) {
+    if (features[c].size() == 0) continue;
+    db_.knn2(features[c].descriptors, nn);
+    for (size_t i = 0; i < nn.size(); ++i) {
+      const auto& n0 = nn[i][0];
+      const auto& n1 = nn[i][1];
+      if (n0.landmark < 0 || n0.distance2 > max_d2) continue;
+      if (n1.landmark >= 0 && !(n0.distance2 < ratio2 * n1.distance2)) continue;
+      corr.push_back({static_cast<int>(c), features[c].ideal_px[i], db_[size_t(n0.landmark)].X_ref,
+                      n0.landmark});
+    }
+  }
+  if (corr.size() < 6) return std::nullopt;
+  estimation::PnpRansacOptions o;
+  o.threshold_px = config_.pose.ransac_threshold_px;
+  o.max_iterations = config_.pose.ransac_iterations;
+  o.min_inliers = config_.pose.min_inliers;
+  const auto r = estimation::ransac_pnp(cameras_, corr, o, history_.empty()
+                                                                ? std::nullopt
+                                                                : std::optional(last_M_));
+  if (!r.ok()) return std::nullopt;
+  return r.M;
+}
+
+bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const {
+  const auto& mode = config_.masks.volume;
+  if (mode == "none" || !volume_center_rig_) return true;
+  const double r = config_.masks.volume_radius_m;
+  if (mode == "auto" && db_.alive_count() > 0) return (X_rig - M * map_centroid_ref_).norm() <= r;
+  return (X_rig - *volume_center_rig_).norm() <= r;
+}
+
+namespace {
+cv::Mat track_descriptors(const Track& t, const std::vector<FrameFeatures>& features) {
+  cv::Mat rows;
+  for (int v = 0; v < t.num_views; ++v)
+    rows.push_back(features[size_t(t.camera[size_t(v)])].descriptors.row(t.feature[size_t(v)]));
+  return rows;
+}
+}  // namespace
+
+void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                             const std::vector<Track>& tracks, FrameResult& result) {
+  std::vector<const Track*> keep;
+  for (const auto& t : tracks)
+    if (in_volume(t.X_rig, Eigen::Isometry3d::Identity())) keep.push_back(&t);
+  if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
+  Eigen::Vector3d sum = Eigen::Vector3d::Zero();
+  for (const Track* t : keep) {
+    db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame));
+    sum += t->X_rig;
+  }
+  map_centroid_ref_ = sum / double(keep.size());
+  result.new_landmarks = static_cast<int>(keep.size());
+  result.flags |= kFlagReferenceSet;
+  result.record.status = PoseStatus::ok;
+  result.record.landmarks = static_cast<int>(keep.size());
+  result.record.inliers = static_cast<int>(keep.size());
+}
+
+void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                         const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                         const std::vector<estimation::Correspondence>& corr,
+                         const std::vector<std::array<int, 2>>& corr_feature,
+                         const estimation::PoseSolution& sol, FrameResult& result) {
+  const auto& dbc = config_.database;
+  const Eigen::Isometry3d M_inv = M.inverse();
+  // Which track each (camera, feature) belongs to.
+  std::vector<std::vector<int>> track_of(features.size());
+  for (size_t c = 0; c < features.size(); ++c) track_of[c].assign(features[c].size(), -1);
+  for (size_t t = 0; t < tracks.size(); ++t)
+    for (int v = 0; v < tracks[t].num_views; ++v)
+      track_of[size_t(tracks[t].camera[size_t(v)])][size_t(tracks[t].feature[size_t(v)])] =
+          static_cast<int>(t);
+
+  std::vector<uint8_t> track_matched(tracks.size(), 0);
+  std::vector<int> landmark_seen_frame_count;  // not needed: stats are per correspondence
+  std::vector<uint8_t> counted(db_.size(), 0);
+  for (size_t k = 0; k < corr.size(); ++k) {
+    const int li = corr[k].landmark_id;
+    Landmark& l = db_[size_t(li)];
+    const auto [c, f] = corr_feature[k];
+    const int t = track_of[size_t(c)][size_t(f)];
+    if (t >= 0) track_matched[size_t(t)] = 1;
+    if (!counted[size_t(li)]) {
+      counted[size_t(li)] = 1;
+      ++l.matched;
+      l.last_matched_frame = static_cast<int>(frame);
+    }
+    if (!sol.inliers[k]) continue;
+    if (counted[size_t(li)] == 1) {
+      counted[size_t(li)] = 2;
+      ++l.inliers;
+      // Auto-update (Kyme 2018 §2.3.3.2): refresh the position from this frame's
+      // triangulation, as a running mean that keeps following slow changes.
+      if (dbc.auto_update && t >= 0) {
+        const Eigen::Vector3d X_new = M_inv * tracks[size_t(t)].X_rig;
+        const double w = 1.0 / std::min(l.observations + 1, 30);
+        l.X_ref += w * (X_new - l.X_ref);
+        ++l.observations;
+      }
+    }
+  }
+
+  // Reliability pruning: landmarks that were outliers in most of their matches move
+  // non-rigidly or are static background (Kyme 2018 §4.2 suggests pruning only features that
+  // are unreliable over several frames).
+  for (size_t li = 0; li < db_.size(); ++li) {
+    Landmark& l = db_[li];
+    if (!l.alive || !counted[li]) continue;
+    if (l.matched >= dbc.unreliable_min_matches &&
+        double(l.matched - l.inliers) > dbc.unreliable_outlier_ratio * double(l.matched))
+      db_.remove(static_cast<int>(li));
+  }
+
+  // New landmarks: this frame's triangulations not matched to the database, moved into the
+  // reference frame with the inverse of the current pose (Kyme 2018 fig. 1).
+  const bool capped = dbc.frame_cap > 0 && frame > dbc.frame_cap;
+  if (!capped) {
+    // Projections of the existing map, to avoid adding a duplicate of a landmark whose
+    // descriptor just failed to match.
+    std::vector<std::vector<Eigen::Vector2d>> proj(features.size());
+    std::vector<FeatureGrid> grids(features.size());
+    if (dbc.new_landmark_min_separation_px > 0) {
+      for (size_t c = 0; c < features.size(); ++c) {
+        const auto& pc = cameras_[c];
+        for (const auto& l : db_.landmarks()) {
+          if (!l.alive) continue;
+          const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
+          if (p.z() > 1e-6) proj[c].push_back(pc.project(p));
+        }
+        grids[c].build(proj[c], pc.width, pc.height, 16);
+      }
+    }
+    for (size_t t = 0; t < tracks.size(); ++t) {
+      if (track_matched[t]) continue;
+      const Track& tr = tracks[t];
+      if (!in_volume(tr.X_rig, M)) continue;
+      bool near = false;
+      for (int v = 0; v < tr.num_views && !near; ++v) {
+        const size_t c = size_t(tr.camera[size_t(v)]);
+        grids[c].for_each_near(features[c].ideal_px[size_t(tr.feature[size_t(v)])],
+                               dbc.new_landmark_min_separation_px, [&](int) { near = true; });
+      }
+      if (near) continue;
+      db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame));
+      ++result.new_landmarks;
+    }
+  }
+
+  // Size limit: replace the least reliable landmarks.
+  if (static_cast<int>(db_.alive_count()) > dbc.max_landmarks) {
+    std::vector<std::pair<double, int>> score;
+    for (size_t li = 0; li < db_.size(); ++li) {
+      const Landmark& l = db_[li];
+      if (!l.alive) continue;
+      const double reliability = (l.inliers + 1.0) / (l.matched + 2.0);
+      const double recency = l.last_matched_frame >= 0 ? double(l.last_matched_frame) : double(l.first_frame) - 1e6;
+      score.emplace_back(reliability * 1e9 + recency, static_cast<int>(li));
+    }
+    const size_t excess = db_.alive_count() - static_cast<size_t>(dbc.max_landmarks);
+    std::nth_element(score.begin(), score.begin() + static_cast<long>(excess), score.end());
+    for (size_t k = 0; k < excess; ++k) db_.remove(score[k].second);
+  }
+  if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
+}
+
+FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features) {
+  FrameResult result;
+  result.record.frame = frame;
+  result.record.t_ns = t_ns;
+  result.record.status = PoseStatus::lost;
+  for (const auto& f : features) result.features += static_cast<int>(f.size());
+
+  auto t0 = Clock::now();
+  std::vector<Track> tracks;
+  CrossViewStats cv_stats;
+  cross_view_.match(features, tracks, cv_stats);
+  result.tracks = static_cast<int>(tracks.size());
+  result.times.cross_view_ms = ms_since(t0);
+
+  if (db_.alive_count() == 0) {
+    t0 = Clock::now();
+    initialise_map(frame, features, tracks, result);
+    result.times.map_ms = ms_since(t0);
+    if (result.record.status == PoseStatus::ok) {
+      last_M_ = Eigen::Isometry3d::Identity();
+      history_ = {{t_ns, last_M_}};
+      last_good_frame_ = frame;
+      update_facial_masks(last_M_);
+    }
+    result.database_size = static_cast<int>(db_.alive_count());
+    return result;
+  }
+
+  // Frame <-> database matching, guided by the predicted pose.
+  t0 = Clock::now();
+  std::vector<estimation::Correspondence> corr;
+  std::vector<std::array<int, 2>> corr_feature;
+  estimation::PoseSolution sol;
+  const auto opts = solver_options();
+  const int gap = last_good_frame_ >= 0 ? static_cast<int>(frame - last_good_frame_) : 1 << 30;
+  std::optional<Eigen::Isometry3d> start;
+  if (gap <= 5) start = predict(t_ns);
+  bool solved = false;
+  if (start) {
+    // A wider window when only one previous pose is known (no velocity yet) or frames were lost.
+    const double radius = config_.database.search_radius_px * (history_.size() < 2 || gap > 1 ? 3 : 1);
+    guided_match(features, *start, radius, corr, corr_feature);
+    result.times.db_match_ms = ms_since(t0);
+    t0 = Clock::now();
+    if (corr.size() >= 3) {
+      estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
+      solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
+    }
+    result.times.pose_ms = ms_since(t0);
+  } else {
+    result.flags |= kFlagNoPrediction;
+  }
+  if (!solved) {
+    // Relocalisation against the whole database (tracking lost, or the prediction failed).
+    t0 = Clock::now();
+    if (auto M0 = relocalise(features)) {
+      guided_match(features, *M0, config_.database.search_radius_px, corr, corr_feature);
+      if (corr.size() >= 3) {
+        estimation::solve_pose(cameras_, corr, *M0, opts, workspace_, sol);
+        solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
+        if (solved) result.flags |= kFlagRelocalized;
+      }
+    }
+    result.times.db_match_ms += ms_since(t0);
+  }
+  if (solved) {
+    // Second pass with a tight window around the solved pose: recovers matches the wider,
+    // prediction-centred window rejected as ambiguous.
+    t0 = Clock::now();
+    std::vector<estimation::Correspondence> corr2;
+    std::vector<std::array<int, 2>> corr_feature2;
+    guided_match(features, sol.M, 2.0 * config_.pose.absolute_threshold_px, corr2, corr_feature2);
+    estimation::PoseSolution sol2;
+    if (corr2.size() >= 3) {
+      estimation::solve_pose(cameras_, corr2, sol.M, opts, workspace_, sol2);
+      if (sol2.ok() && sol2.num_inliers >= sol.num_inliers * 0.9) {
+        sol = std::move(sol2);
+        corr = std::move(corr2);
+        corr_feature = std::move(corr_feature2);
+      }
+    }
+    result.times.pose_ms += ms_since(t0);
+  }
+  result.correspondences = static_cast<int>(corr.size());
+  result.database_size = static_cast<int>(db_.alive_count());
+  if (!solved) {
+    if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
+      result.flags |= kFlagInsufficientPoints;
+    return result;
+  }
+
+  // Pose-jump gate (ancestor: 10 deg / 20 mm per frame), on the displacement of the map's centre
+  // so the limit does not depend on where the rig origin is.
+  if (last_good_frame_ >= 0 && gap <= 5 && !(result.flags & kFlagRelocalized)) {
+    const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
+    const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
+    const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
+    if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
+      result.flags |= kFlagJumpRejected;
+      return result;  // lost: a stale pose is never repeated as valid
+    }
+    if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
+        move_mm > 0.5 * config_.pose.jump_max_mm * gap)
+      result.flags |= kFlagHighVelocity;
+  }
+
+  const double outlier_fraction = 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
+  if (sol.ill_conditioned) result.flags |= kFlagIllConditioned;
+  if (sol.insufficient_points) result.flags |= kFlagInsufficientPoints;
+  if (sol.rms_px > config_.pose.max_rms_px) result.flags |= kFlagHighResidual;
+  if (outlier_fraction > config_.pose.suspect_outlier_fraction) result.flags |= kFlagNonRigidSuspected;
+  const bool suspect = result.flags & (kFlagIllConditioned | kFlagInsufficientPoints |
+                                       kFlagHighResidual | kFlagNonRigidSuspected);
+
+  PoseRecord& r = result.record;
+  r.status = suspect ? PoseStatus::suspect : PoseStatus::ok;
+  r.q = Eigen::Quaterniond(sol.M.linear()).normalized();
+  if (r.q.w() < 0) r.q.coeffs() *= -1;
+  r.t_mm = sol.M.translation() * 1e3;
+  r.landmarks = static_cast<int>(corr.size());
+  r.inliers = sol.num_inliers;
+  r.rms_px = sol.rms_px;
+  result.covariance = sol.covariance;
+
+  last_M_ = sol.M;
+  last_good_frame_ = frame;
+  history_.push_back({t_ns, sol.M});
+  if (history_.size() > 2) history_.erase(history_.begin());
+
+  // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
+  // neither add nor move landmarks.
+  t0 = Clock::now();
+  if (!suspect) update_map(frame, features, tracks, sol.M, corr, corr_feature, sol, result);
+  result.times.map_ms = ms_since(t0);
+  result.database_size = static_cast<int>(db_.alive_count());
+  update_facial_masks(sol.M);
+  return result;
+}
+
+FrameResult Tracker::process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images) {
+  const size_t n = rig_.cameras.size();
+  std::vector<FrameFeatures> features(n);
+  const auto t0 = Clock::now();
+  const size_t workers = config_.threads > 0 ? size_t(config_.threads)
+                                             : std::max<size_t>(1, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t c = next++; c < n; c = next++) detect(static_cast<int>(c), images[c], features[c]);
+  };
+  for (size_t w = 1; w < std::min(workers, n); ++w) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+  const double detect_ms = ms_since(t0);
+  FrameResult r = track(frame, t_ns, features);
+  r.times.detect_ms = detect_ms;
+  return r;
+}
+
+}  // namespace headtrack

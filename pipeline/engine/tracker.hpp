@@ -1,0 +1,128 @@
+// The per-frame pose engine (Kyme 2018 fig. 1): detect -> cross-view match + triangulate ->
+// match to the landmark database -> Gauss-Newton pose -> map update. Split into stages so the
+// daemon can run detection per camera on its own threads and the map update off the pose path.
+#pragma once
+
+#include <Eigen/Geometry>
+#include <array>
+#include <cstdint>
+#include <memory>
+#include <optional>
+#include <string>
+#include <vector>
+
+#include "io/pose_csv.hpp"
+#include "pipeline/core/camera.hpp"
+#include "pipeline/engine/config.hpp"
+#include "pipeline/engine/cross_view.hpp"
+#include "pipeline/engine/features.hpp"
+#include "pipeline/engine/landmark_db.hpp"
+#include "pipeline/estimation/pose_solver.hpp"
+
+namespace headtrack {
+
+// Quality flags of a pose (bit positions are part of the output protocols).
+enum PoseFlag : uint32_t {
+  kFlagInsufficientPoints = 1u << 0,
+  kFlagIllConditioned = 1u << 1,
+  kFlagHighVelocity = 1u << 2,
+  kFlagNonRigidSuspected = 1u << 3,
+  kFlagJumpRejected = 1u << 4,
+  kFlagRelocalized = 1u << 5,
+  kFlagReferenceSet = 1u << 6,   // this frame initialised the map and defined the reference
+  kFlagHighResidual = 1u << 7,
+  kFlagNoPrediction = 1u << 8,
+};
+std::string describe_flags(uint32_t flags);
+
+struct StageTimes {
+  double detect_ms = 0, cross_view_ms = 0, db_match_ms = 0, pose_ms = 0, map_ms = 0;
+};
+
+struct FrameResult {
+  PoseRecord record;       // status, motion since the reference (mm), landmarks, inliers, rms
+  uint32_t flags = 0;
+  estimation::Matrix6d covariance = estimation::Matrix6d::Zero();
+  int features = 0;         // over all cameras
+  int tracks = 0;           // triangulated this frame
+  int correspondences = 0;  // frame <-> database matches given to the solver
+  int new_landmarks = 0;
+  int database_size = 0;
+  StageTimes times;
+};
+
+struct FaceLandmark {
+  std::string name;
+  Eigen::Vector3d X_ref;  // rig frame at the reference pose
+};
+
+class Tracker {
+ public:
+  Tracker(Rig rig, EngineConfig config);
+
+  // Optional facial-mask landmarks (Kyme 2018 §2.3.1.2), in the rig frame at the reference.
+  void set_face_landmarks(std::vector<FaceLandmark> landmarks);
+  void set_mask_image(int camera, cv::Mat mask);
+
+  // Stage 1, thread-safe across cameras (one detector per camera): image -> features. An empty
+  // image (dropped frame) gives no features.
+  void detect(int camera, const cv::Mat& image, FrameFeatures& out);
+  // Stage 2: features of all cameras -> pose, and the map update.
+  FrameResult track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features);
+  // Both stages, detection of the cameras in parallel.
+  FrameResult process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images);
+
+  // Detection mask for a camera at the latest pose (strip, mask image, facial mask).
+  cv::Mat mask_for(int camera) const;
+
+  LandmarkDatabase& database() { return db_; }
+  Result<void> save_database(const std::filesystem::path& file) const { return db_.save(file); }
+  Result<void> load_database(const std::filesystem::path& file);
+  // Drops the pose history so the next frame relocalises; keeps the map.
+  void reset_tracking();
+
+  const Rig& rig() const { return rig_; }
+  const EngineConfig& config() const { return config_; }
+  const CrossViewMatcher& cross_view() const { return cross_view_; }
+
+ private:
+  struct History {
+    int64_t t_ns = 0;
+    Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  };
+  std::optional<Eigen::Isometry3d> predict(int64_t t_ns) const;
+  // Projects the database with motion M and matches it to the features near each projection.
+  void guided_match(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                    double radius_px, std::vector<estimation::Correspondence>& corr,
+                    std::vector<std::array<int, 2>>& corr_feature) const;
+  // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
+  std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
+  bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
+  void initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                      const std::vector<Track>& tracks, FrameResult& result);
+  void update_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                  const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                  const std::vector<estimation::Correspondence>& corr,
+                  const std::vector<std::array<int, 2>>& corr_feature,
+                  const estimation::PoseSolution& solution, FrameResult& result);
+  void update_facial_masks(const Eigen::Isometry3d& M);
+  estimation::PoseSolverOptions solver_options() const;
+
+  Rig rig_;
+  EngineConfig config_;
+  CrossViewMatcher cross_view_;
+  std::vector<estimation::PinholeCamera> cameras_;
+  std::vector<std::unique_ptr<FeatureDetector>> detectors_;
+  std::vector<cv::Mat> static_masks_;  // strip + mask image per camera
+  std::vector<cv::Mat> facial_masks_;  // empty when the facial mask is off
+  std::vector<FaceLandmark> face_landmarks_;
+  LandmarkDatabase db_;
+  std::vector<History> history_;  // last good poses, newest last (at most 2)
+  int64_t last_good_frame_ = -1;
+  Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
+  std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists
+  Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
+  estimation::PoseWorkspace workspace_;
+};
+
+}  // namespace headtrack
