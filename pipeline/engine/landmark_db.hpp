@@ -23,6 +23,9 @@ struct Landmark {
   int matched = 0;        // frames in which it was matched to an image feature
   int inliers = 0;        // frames in which it was a pose inlier
   int multi_matches = 0;  // frames in which it matched more than one image feature
+  // Frames whose observation fitted the static scene (the reference pose) better than the head's
+  // motion, and frames where it fitted the head better: static background leaves the map.
+  int static_votes = 0, moving_votes = 0;
   bool alive = true;
   int desc_begin = 0, desc_count = 0;  // rows in LandmarkDatabase::descriptors()
 };

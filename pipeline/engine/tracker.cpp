@@ -88,7 +88,18 @@ Tracker::Tracker(Rig rig, EngineConfig config)
     }
     static_masks_[c] = m;
   }
-  if (config_.masks.volume == "auto") volume_center_rig_ = convergence_point(rig_);
+  volume_radius_m_ = config_.masks.volume_radius_m;
+  if (config_.masks.volume == "auto") {
+    volume_center_rig_ = convergence_point(rig_);
+    if (volume_center_rig_) {
+      // Close-range rigs (mri2: ~90 mm) see the head coil a few cm in front of the face: the
+      // volume shrinks with the working distance so such static structure stays outside.
+      double d = 0;
+      for (const auto& cam : rig_.cameras) d += (cam.center_rig() - *volume_center_rig_).norm();
+      d /= double(rig_.cameras.size());
+      volume_radius_m_ = std::min(volume_radius_m_, 0.5 * d);
+    }
+  }
   if (config_.masks.volume == "sphere")
     volume_center_rig_ = Eigen::Vector3d(config_.masks.volume_center_m[0],
                                          config_.masks.volume_center_m[1],
@@ -271,7 +282,7 @@ std::optional<Eigen::Isometry3d> Tracker::relocalise(const std::vector<FrameFeat
 bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const {
   const auto& mode = config_.masks.volume;
   if (mode == "none" || !volume_center_rig_) return true;
-  const double r = config_.masks.volume_radius_m;
+  const double r = volume_radius_m_;
   if (mode == "auto" && db_.alive_count() > 0) return (X_rig - M * map_centroid_ref_).norm() <= r;
   return (X_rig - *volume_center_rig_).norm() <= r;
 }
@@ -333,6 +344,21 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
       ++l.matched;
       l.last_matched_frame = static_cast<int>(frame);
     }
+    // Static-scene test: does the observation fit the landmark left at its reference position
+    // better than moved with the head? Decided only once the two predictions are well apart.
+    {
+      const auto& pc = cameras_[size_t(c)];
+      const Eigen::Vector3d p_head = pc.to_cam(M * l.X_ref), p_static = pc.to_cam(l.X_ref);
+      if (p_head.z() > 1e-6 && p_static.z() > 1e-6) {
+        const Eigen::Vector2d u_head = pc.project(p_head), u_static = pc.project(p_static);
+        if ((u_head - u_static).norm() > 1.5) {
+          if ((corr[k].ideal_px - u_static).norm() < (corr[k].ideal_px - u_head).norm())
+            ++l.static_votes;
+          else
+            ++l.moving_votes;
+        }
+      }
+    }
     if (!sol.inliers[k]) continue;
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
@@ -354,6 +380,10 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
   for (size_t li = 0; li < db_.size(); ++li) {
     Landmark& l = db_[li];
     if (!l.alive || !counted[li]) continue;
+    if (l.static_votes >= 2 && l.static_votes > l.moving_votes) {
+      db_.remove(static_cast<int>(li));
+      continue;
+    }
     if (l.matched >= dbc.unreliable_min_matches &&
         double(l.matched - l.inliers) > dbc.unreliable_outlier_ratio * double(l.matched))
       db_.remove(static_cast<int>(li));

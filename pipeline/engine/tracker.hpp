@@ -121,6 +121,7 @@ class Tracker {
   int64_t last_good_frame_ = -1;
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists
+  double volume_radius_m_ = 0.15;
   Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
   estimation::PoseWorkspace workspace_;
 };

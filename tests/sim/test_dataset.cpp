@@ -5,6 +5,7 @@
 #include <cstdlib>
 #include <sys/wait.h>
 #include <fstream>
+#include <opencv2/core.hpp>
 #include <sstream>
 
 #include "io/dataset.hpp"
@@ -120,7 +121,8 @@ TEST(SimDataset, BackgroundDoesNotMoveWithTheHead) {
     const int w = a[cam].cols, h = a[cam].rows, s = 80;
     for (const cv::Rect r : {cv::Rect(0, 0, s, s), cv::Rect(w - s, 0, s, s), cv::Rect(0, h - s, s, s),
                              cv::Rect(w - s, h - s, s, s)})
-      EXPECT_EQ(cv::countNonZero(a[cam](r) != b[cam](r)), 0) << "cam" << cam << " " << r;
+      EXPECT_EQ(cv::countNonZero(a[cam](r) != b[cam](r)), 0)
+          << "cam" << cam << " corner at " << r.x << "," << r.y;
   }
 }
 

@@ -50,8 +50,12 @@ TEST(HeadModel, SixteenLandmarksAtPlausiblePlaces) {
   ASSERT_EQ(h.landmarks.size(), 16u);
   for (const auto& l : h.landmarks) {
     // Subject's left is +x.
-    if (l.name.rfind("left_", 0) == 0) EXPECT_GT(l.p_head.x(), 0.01) << l.name;
-    if (l.name.rfind("right_", 0) == 0) EXPECT_LT(l.p_head.x(), -0.01) << l.name;
+    if (l.name.rfind("left_", 0) == 0) {
+      EXPECT_GT(l.p_head.x(), 0.01) << l.name;
+    }
+    if (l.name.rfind("right_", 0) == 0) {
+      EXPECT_LT(l.p_head.x(), -0.01) << l.name;
+    }
     // On the skin: close to a mesh vertex (the scan's vertices are a few mm apart).
     double best = 1e9;
     for (const auto& p : h.head.positions) best = std::min(best, (p.cast<double>() - l.p_head).norm());
@@ -85,9 +89,13 @@ TEST(HeadModel, FacialActionsAreLocalAndAFewMillimetres) {
       peak = std::max(peak, d);
       // Nothing moves on the back of the head or the crown.
       const Eigen::Vector3f& p = h.head.positions[i];
-      if (p.z() < -0.02 || p.y() > 0.06) EXPECT_LT(d, 1e-5) << names[a];
+      if (p.z() < -0.02 || p.y() > 0.06) {
+        EXPECT_LT(d, 1e-5) << names[a];
+      }
       // Far (> 8 cm) from the action's region almost nothing moves.
-      if ((p.cast<double>() - centres[a]).norm() > 0.08) EXPECT_LT(d, 2e-4) << names[a];
+      if ((p.cast<double>() - centres[a]).norm() > 0.08) {
+        EXPECT_LT(d, 2e-4) << names[a];
+      }
     }
     EXPECT_GT(peak, 0.002) << names[a];
     EXPECT_LT(peak, 0.008) << names[a];

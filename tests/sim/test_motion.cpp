@@ -68,7 +68,9 @@ TEST(Motion, RobotRotationStepsAreExactUnitDegreesAboutHeadFeetAxis) {
     const Eigen::Isometry3d T = m.pose(t);
     const Eigen::AngleAxisd aa(T.linear());
     EXPECT_NEAR(aa.angle(), b * kDeg, 1e-12) << "frame " << f;
-    if (b > 0) EXPECT_NEAR(aa.axis().y(), 1.0, 1e-12);
+    if (b > 0) {
+      EXPECT_NEAR(aa.axis().y(), 1.0, 1e-12);
+    }
     // About the head centre: the origin does not move.
     EXPECT_LT(T.translation().norm(), 1e-15);
   }
@@ -87,7 +89,9 @@ TEST(Motion, RobotPosesAreNineteenHeldPosesWithinTenMillimetresAndDegrees) {
       EXPECT_LE(std::abs(e[k]), 10.0 + 1e-9);
       EXPECT_LE(std::abs(a.translation()[k]), 0.010 + 1e-12);
     }
-    if (b == 0) EXPECT_TRUE(a.isApprox(Eigen::Isometry3d::Identity()));
+    if (b == 0) {
+      EXPECT_TRUE(a.isApprox(Eigen::Isometry3d::Identity()));
+    }
     if (b > 0 && !a.isApprox(m.pose((b - 1) * block + move + 1e-3))) ++distinct;
   }
   EXPECT_EQ(distinct, 19);

@@ -194,7 +194,9 @@ TEST(Render, TrianglesSharingAnEdgeLeaveNoGaps) {
   // Pixels well inside the disc (radius 50 px) are all covered.
   for (int y = 0; y < 64; ++y)
     for (int x = 0; x < 64; ++x)
-      if (std::hypot(x - canvas.cx, y - canvas.cy) < 25) EXPECT_GT(buf.color.at<float>(y, x), 0.99f) << x << "," << y;
+      if (std::hypot(x - canvas.cx, y - canvas.cy) < 25) {
+        EXPECT_GT(buf.color.at<float>(y, x), 0.99f) << x << "," << y;
+      }
 }
 
 TEST(Render, BackFacesAreCulled) {
