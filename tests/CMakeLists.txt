@@ -22,7 +22,7 @@ function(headtrack_test name)
   gtest_discover_tests(${name} DISCOVERY_TIMEOUT 60 PROPERTIES ${props})
 endfunction()
 
-foreach(suite core io eval sim pipeline process daemon)
+foreach(suite core io eval sim pipeline engine process daemon)
   if(EXISTS ${CMAKE_CURRENT_SOURCE_DIR}/${suite}/CMakeLists.txt)
     add_subdirectory(${suite})
   endif()

@@ -14,7 +14,7 @@ int main(int argc, char** argv) {
   std::string dataset_dir, out, config_file, db_in, db_out;
   std::vector<std::string> overrides;
   int64_t max_frames = -1, start = 0;
-  bool print_config = false, quiet = false, markdown = false;
+  bool print_config = false, quiet = false, markdown = false, print_poses = false;
   app.add_option("--dataset", dataset_dir, "dataset folder (camN/ or mav0/camN/)");
   app.add_option("--out", out, "pose CSV to write (docs/pose-csv.md)");
   app.add_option("--config", config_file, "YAML configuration (config/headtrackd.yaml schema)");
@@ -26,6 +26,7 @@ int main(int argc, char** argv) {
   app.add_flag("--print-config", print_config, "print the configuration (with defaults) and exit");
   app.add_flag("--print-config-markdown", markdown, "print the configuration keys as a Markdown table");
   app.add_flag("--quiet", quiet, "no progress bar");
+  app.add_flag("--print-poses", print_poses, "print every pose as it is computed (pose CSV rows)");
   CLI11_PARSE(app, argc, argv);
 
   EngineConfig config;
@@ -68,6 +69,12 @@ int main(int argc, char** argv) {
   size_t tracked = 0;
   opt.on_frame = [&](size_t i, size_t total, const FrameResult& r) {
     if (r.record.status != PoseStatus::lost) ++tracked;
+    if (print_poses) {
+      if (i == 0) std::printf("%s\n", kPoseCsvHeader);
+      std::printf("%s\n", format_pose_row(r.record).c_str());
+      std::fflush(stdout);
+      return;
+    }
     if (!tty) return;
     const int width = 40;
     const int filled = static_cast<int>(double(i + 1) / double(total) * width);

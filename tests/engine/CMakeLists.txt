@@ -1,0 +1,9 @@
+headtrack_test(test_engine
+  SOURCES test_config_schema.cpp test_landmark_db.cpp test_cross_view.cpp
+  DEPS headtrack_engine headtrack_config)
+# Renders short sequences with headtrack-sim and tracks them end to end (Kyme 2018 metric).
+headtrack_test(test_engine_integration
+  SOURCES test_tracking_integration.cpp
+  DEPS headtrack_process_lib headtrack_eval
+  TIMEOUT 400 LABELS integration)
+add_dependencies(test_engine_integration headtrack-sim)

@@ -1,0 +1,75 @@
+#include <gtest/gtest.h>
+
+#include <fstream>
+#include <random>
+
+#include "pipeline/engine/landmark_db.hpp"
+#include "tests/common/test_data.hpp"
+
+namespace headtrack {
+namespace {
+
+cv::Mat random_descriptors(int rows, std::mt19937& rng) {
+  cv::Mat d(rows, 128, CV_32F);
+  std::normal_distribution<float> n;
+  for (int r = 0; r < rows; ++r) {
+    float s = 0;
+    for (int k = 0; k < 128; ++k) s += (d.at<float>(r, k) = n(rng)) * d.at<float>(r, k);
+    d.row(r) /= std::sqrt(s);
+  }
+  return d;
+}
+
+TEST(LandmarkDatabase, SaveLoadRoundTripAndCompaction) {
+  std::mt19937 rng(3);
+  LandmarkDatabase db;
+  for (int i = 0; i < 50; ++i) db.add(Eigen::Vector3d(i, -i, 0.5 * i), random_descriptors(1 + i % 3, rng), i);
+  db.remove(7);
+  db[3].inliers = 9;
+  const auto dir = test::temp_dir("lmdb");
+  ASSERT_TRUE(db.save(dir / "db.bin").ok());
+  auto loaded = LandmarkDatabase::load(dir / "db.bin");
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_EQ(loaded->alive_count(), 49u);
+  db.compact();
+  ASSERT_EQ(db.size(), loaded->size());
+  for (size_t i = 0; i < db.size(); ++i) {
+    EXPECT_EQ(db[i].X_ref, (*loaded)[i].X_ref);
+    EXPECT_EQ(db[i].inliers, (*loaded)[i].inliers);
+    EXPECT_EQ(db[i].desc_count, (*loaded)[i].desc_count);
+  }
+  EXPECT_EQ(cv::norm(db.descriptors(), loaded->descriptors(), cv::NORM_INF), 0.0);
+}
+
+TEST(LandmarkDatabase, CorruptFilesAreErrorsNamingTheFile) {
+  std::mt19937 rng(4);
+  LandmarkDatabase db;
+  for (int i = 0; i < 5; ++i) db.add(Eigen::Vector3d(i, 0, 0), random_descriptors(2, rng), 0);
+  const auto dir = test::temp_dir("lmdb-bad");
+  const auto file = dir / "db.bin";
+  ASSERT_TRUE(db.save(file).ok());
+  std::filesystem::resize_file(file, std::filesystem::file_size(file) - 100);
+  auto r = LandmarkDatabase::load(file);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("db.bin"), std::string::npos);
+  EXPECT_NE(r.error().message.find("truncated"), std::string::npos);
+  std::ofstream(dir / "junk.bin") << "not a database at all";
+  EXPECT_FALSE(LandmarkDatabase::load(dir / "junk.bin").ok());
+  EXPECT_FALSE(LandmarkDatabase::load(dir / "missing.bin").ok());
+}
+
+TEST(LandmarkDatabase, NearestNeighboursFindTheOwningLandmarkAtScale) {
+  std::mt19937 rng(5);
+  LandmarkDatabase db;
+  const cv::Mat all = random_descriptors(12000, rng);
+  for (int i = 0; i < all.rows; ++i) db.add(Eigen::Vector3d(i, 0, 0), all.row(i), 0);
+  cv::Mat queries = all.rowRange(100, 200).clone();
+  std::vector<std::array<LandmarkDatabase::Neighbour, 2>> nn;
+  db.knn2(queries, nn);
+  int correct = 0;
+  for (int q = 0; q < queries.rows; ++q) correct += nn[size_t(q)][0].landmark == 100 + q;
+  EXPECT_GE(correct, 95);  // approximate index: a few misses are allowed
+}
+
+}  // namespace
+}  // namespace headtrack
