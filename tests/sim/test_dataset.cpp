@@ -149,8 +149,15 @@ TEST(SimDataset, LeavePairTakesTheFaceOutOfThatPairOnly) {
   };
   const double mid = 30 / s.rig().rate_hz, before = 5 / s.rig().rate_hz;
   for (int cam = 0; cam < 4; ++cam) EXPECT_EQ(visible(before, cam), 16) << cam;
-  EXPECT_LE(visible(mid, 0) + visible(mid, 1), 3);
-  EXPECT_GE(std::max(visible(mid, 2), visible(mid, 3)), 8);
+  // docs/simulator.md: at most a quarter of the landmarks stay in each camera of the pair,
+  // three quarters are in view of another camera.
+  EXPECT_LE(std::max(visible(mid, 0), visible(mid, 1)), 6);
+  EXPECT_GE(std::max(visible(mid, 2), visible(mid, 3)), 12);
+  // The shoulders move with the head (the subject lies off-centre): the neck does not stretch.
+  const Eigen::Isometry3d head_shift = s.head_pose(mid) * s.head_pose(0).inverse();
+  const Eigen::Isometry3d body_shift = s.body_pose(mid) * s.body_pose(0).inverse();
+  EXPECT_LT((head_shift.translation() - body_shift.translation()).norm(), 0.03);
+  EXPECT_GT(body_shift.translation().norm(), 0.05);
   EXPECT_TRUE(s.head_pose(55 / s.rig().rate_hz).isApprox(s.head_pose(0), 1e-12));
 }
 

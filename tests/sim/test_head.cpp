@@ -81,7 +81,7 @@ TEST(HeadModel, FacialActionsAreLocalAndAFewMillimetres) {
   const char* names[] = {"eyebrow", "smile", "talk"};
   const Eigen::Vector3d centres[] = {0.5 * (lm("left_eyebrow") + lm("right_eyebrow")),
                                      0.5 * (lm("left_mouth_corner") + lm("right_mouth_corner")),
-                                     lm("chin_centre")};
+                                     0.5 * (lm("chin_centre") + h.tmj_head)};  // the mandible
   for (size_t a = 0; a < 3; ++a) {
     double peak = 0;
     for (size_t i = 0; i < h.head.positions.size(); ++i) {
@@ -92,8 +92,8 @@ TEST(HeadModel, FacialActionsAreLocalAndAFewMillimetres) {
       if (p.z() < -0.02 || p.y() > 0.06) {
         EXPECT_LT(d, 1e-5) << names[a];
       }
-      // Far (> 8 cm) from the action's region almost nothing moves.
-      if ((p.cast<double>() - centres[a]).norm() > 0.08) {
+      // Far (> 10 cm) from the action's region almost nothing moves.
+      if ((p.cast<double>() - centres[a]).norm() > 0.10) {
         EXPECT_LT(d, 2e-4) << names[a];
       }
     }

@@ -104,8 +104,8 @@ TEST(Motion, LaserProtocolCoversAToHWithinItsDocumentedRanges) {
   std::vector<std::string> labels;
   for (const auto& s : m.segments()) labels.push_back(s.label.substr(0, 1));
   EXPECT_EQ(labels, (std::vector<std::string>{"r", "a", "b", "c", "d", "e", "f", "g", "h", "r"}));
-  // docs/simulator.md: at scale 1, |yaw| <= 20, |pitch| <= 13, |roll| <= 13 deg,
-  // |translation| <= 45 mm, peak angular speed 100..200 deg/s.
+  // docs/simulator.md: at scale 1, |yaw| <= 19, |pitch| <= 12, |roll| <= 12.5 deg,
+  // |translation| <= 50 mm, peak angular speed 100..200 deg/s.
   double max_yaw = 0, max_pitch = 0, max_roll = 0, max_t = 0, max_speed = 0;
   Eigen::Isometry3d prev = m.pose(0);
   const double dt = 0.005;
@@ -121,11 +121,11 @@ TEST(Motion, LaserProtocolCoversAToHWithinItsDocumentedRanges) {
     max_speed = std::max(max_speed, rotation_angle(T.linear() * prev.linear().transpose()) / kDeg / dt);
     prev = T;
   }
-  EXPECT_LE(max_yaw, 20.0);
+  EXPECT_LE(max_yaw, 19.0);
   EXPECT_GT(max_yaw, 12.0);
-  EXPECT_LE(max_pitch, 13.0);
-  EXPECT_LE(max_roll, 13.0);
-  EXPECT_LE(max_t, 0.045);
+  EXPECT_LE(max_pitch, 12.0);
+  EXPECT_LE(max_roll, 12.5);
+  EXPECT_LE(max_t, 0.050);
   EXPECT_GT(max_speed, 100.0);
   EXPECT_LT(max_speed, 200.0);
   // Looping is continuous: the programme starts and ends at rest.

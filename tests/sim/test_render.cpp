@@ -72,36 +72,39 @@ std::vector<Eigen::Vector3d> probe_points(const CameraModel& cam, double depth) 
   return pts;
 }
 
-void check_marker_positions(const RigSetup& rig, double depth) {
+void check_marker_positions(const RigSetup& rig, double depth, int supersample) {
   SensorModel exact;
   exact.noise = false;
   exact.gain_dn = 250;
+  const auto blob = blob_texture();
   for (const auto& cam : rig.rig.cameras) {
-    auto view = CameraView::create(cam, 2, 0.0);
+    auto view = CameraView::create(cam, supersample, 0.0);
     ASSERT_TRUE(view) << view.error().message;
     const double size = 14.0 * depth / cam.fu;  // ~14 px wide in the image, blob sigma ~1.5 px
-    for (const auto& p : probe_points(cam, depth)) {
+    const std::vector<Eigen::Vector3d> points = probe_points(cam, depth);
+    // Background path: all markers (far apart) in the cached static scene at once.
+    Scene scene = unlit_scene();
+    for (const auto& p : points) scene.objects.push_back({"marker", marker_quad(cam, p, size), blob, true});
+    view->render_background(scene);
+    const cv::Mat background = view->background_radiance().clone();
+    // Head path: each marker as the per-frame mesh over an empty background.
+    view->render_background(unlit_scene());
+    RenderScratch scratch;
+    for (const auto& p : points) {
       const auto expected = cam.project_rig(p);
       ASSERT_TRUE(expected);
-      // Background path: the marker is part of the cached static scene.
-      Scene scene = unlit_scene();
-      scene.objects.push_back({"marker", marker_quad(cam, p, size), blob_texture(), true});
-      view->render_background(scene);
-      const Eigen::Vector2d c_bg = centroid(view->background_radiance(), *expected, 12);
+      const Eigen::Vector2d c_bg = centroid(background, *expected, 12);
       EXPECT_LT((c_bg - *expected).norm(), 0.25)
-          << rig.name << " " << cam.name << " background path at " << expected->transpose()
-          << " got " << c_bg.transpose();
-      // Head path: the marker is the per-frame mesh over an empty background.
-      view->render_background(unlit_scene());
+          << rig.name << " " << cam.name << " x" << supersample << " background path at "
+          << expected->transpose() << " got " << c_bg.transpose();
       const Mesh quad = marker_quad(cam, p, size);
       HeadInstant inst{quad.positions, std::vector<float>(4, 1.0f)};
-      RenderScratch scratch;
-      const HeadPatch patch = view->render_head(quad, *blob_texture(), {inst}, scratch);
+      const HeadPatch patch = view->render_head(quad, *blob, {inst}, scratch);
       const cv::Mat img = view->expose(patch, exact, 1);
       const Eigen::Vector2d c_head = centroid(img, *expected, 12);
       EXPECT_LT((c_head - *expected).norm(), 0.25)
-          << rig.name << " " << cam.name << " head path at " << expected->transpose() << " got "
-          << c_head.transpose();
+          << rig.name << " " << cam.name << " x" << supersample << " head path at "
+          << expected->transpose() << " got " << c_head.transpose();
     }
   }
 }
@@ -109,19 +112,20 @@ void check_marker_positions(const RigSetup& rig, double depth) {
 TEST(Render, MarkerLandsWhereTheCameraModelProjectsPet4) {
   auto rig = make_rig("pet4", false);
   ASSERT_TRUE(rig);
-  check_marker_positions(*rig, 0.6);
+  check_marker_positions(*rig, 0.6, 1);  // the pet4 default
+  check_marker_positions(*rig, 0.6, 2);
 }
 
 TEST(Render, MarkerLandsWhereTheCameraModelProjectsMri2) {
   auto rig = make_rig("mri2", false);
   ASSERT_TRUE(rig);
-  check_marker_positions(*rig, 0.09);
+  check_marker_positions(*rig, 0.09, 2);  // the mri2 default
 }
 
 TEST(Render, MarkerLandsWhereTheCameraModelProjectsMri2Hires) {
   auto rig = make_rig("mri2", true);
   ASSERT_TRUE(rig);
-  check_marker_positions(*rig, 0.09);
+  check_marker_positions(*rig, 0.09, 1);
 }
 
 TEST(Render, NearerSurfaceHidesFartherInEitherDrawOrder) {

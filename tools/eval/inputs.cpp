@@ -12,7 +12,13 @@
 namespace headtrack::eval {
 namespace {
 
-std::string in_quotes(const std::filesystem::path& p) { return "'" + p.string() + "'"; }
+std::string in_quotes(const std::filesystem::path& p) {
+  // Built by appends: GCC 12 -O3 reports a false -Wrestrict on "'" + std::string.
+  std::string s = "'";
+  s += p.string();
+  s += "'";
+  return s;
+}
 
 }  // namespace
 

@@ -4,10 +4,10 @@
 #include "tools/sim/camera_view.hpp"
 
 #include <algorithm>
-#include <ctime>
 #include <array>
+#include <atomic>
 #include <cmath>
-#include <limits>
+#include <ctime>
 #include <opencv2/imgproc.hpp>
 
 #include "tools/sim/rng.hpp"
@@ -189,6 +189,8 @@ void CameraView::render_background(const Scene& scene) {
     cv::resize(bg_color_hi_, bg_1x_, cv::Size(w1_, h1_), 0, 0, cv::INTER_AREA);
   cv::remap(bg_1x_, bg_out_, map1_, map2_, cv::INTER_LINEAR, cv::BORDER_REPLICATE);
   if (vignetting_ > 0) cv::multiply(bg_out_, vignette_, bg_out_);
+  static std::atomic<uint64_t> next_id{1};
+  bg_id_ = next_id++;
 }
 
 HeadPatch CameraView::render_head(const Mesh& head, const Texture& texture,
@@ -234,8 +236,12 @@ HeadPatch CameraView::render_head(const Mesh& head, const Texture& texture,
 
   // This thread's copy of the 1x canvas: put back the background where the last patch was.
   RenderScratch::Canvas& canvas = sc.canvases[this];
-  if (canvas.image.empty()) canvas.image = bg_1x_.clone();
-  if (canvas.dirty.area() > 0) bg_1x_(canvas.dirty).copyTo(canvas.image(canvas.dirty));
+  if (canvas.background_id != bg_id_) {
+    bg_1x_.copyTo(canvas.image);
+    canvas.background_id = bg_id_;
+  } else if (canvas.dirty.area() > 0) {
+    bg_1x_(canvas.dirty).copyTo(canvas.image(canvas.dirty));
+  }
   canvas.dirty = r1;
 
   const size_t n = static_cast<size_t>(w) * static_cast<size_t>(h);

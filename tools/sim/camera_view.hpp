@@ -38,6 +38,7 @@ struct RenderScratch {
   struct Canvas {
     cv::Mat image;    // 1x canvas: background with the last head patch
     cv::Rect dirty;   // where it differs from the background
+    uint64_t background_id = 0;  // which render_background() the copy was taken from
   };
   std::map<const CameraView*, Canvas> canvases;
   std::vector<float> color, inv_z, accum;
@@ -93,6 +94,9 @@ class CameraView {
   cv::Mat bg_color_hi_, bg_invz_hi_;
   cv::Mat bg_1x_;           // box-filtered background canvas
   cv::Mat bg_out_;          // distorted, vignetted background radiance
+  // Unique per render_background() call over all views, so a scratch canvas never outlives the
+  // background it copied (even if another view reuses this address).
+  uint64_t bg_id_ = 0;
 };
 
 // Undistorted normalised coordinates of a distorted normalised point by Newton's method with the

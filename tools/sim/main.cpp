@@ -32,6 +32,9 @@ int main(int argc, char** argv) {
   app.add_option("--motion-speed", c.motion_speed, "time factor for laser (>1 faster)")
       ->check(CLI::Range(0.01, 100.0))->capture_default_str();
   app.add_flag("--motion-fit", c.motion_fit, "time-scale the laser programme to the sequence length");
+  app.add_option("--motion-offset", c.motion_offset_s,
+                 "programme time (s) at frame 0, e.g. 105 starts laser at segment g")
+      ->check(CLI::Range(0.0, 1e6))->capture_default_str();
   app.add_option("--event", c.events,
                  "eyebrow:F0-F1 | smile:F0-F1 | talk:F0-F1 | leave-pair:P:F0-F1 | drop:C:F0-F1 "
                  "(repeatable)");
@@ -49,8 +52,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0, 64))->capture_default_str();
   app.add_option("--max-subframes", c.max_subframes, "cap for adaptive sub-frames")
       ->check(CLI::Range(1, 64))->capture_default_str();
-  app.add_option("--supersample", c.supersample, "anti-aliasing: canvas pixels per pixel (1-4)")
-      ->check(CLI::Range(1, 4))->capture_default_str();
+  app.add_option("--supersample", c.supersample,
+                 "anti-aliasing: canvas pixels per pixel (1-4; 0 = per rig: pet4 1, mri2 2)")
+      ->check(CLI::Range(0, 4))->capture_default_str();
   app.add_option("--vignetting", c.vignetting, "relative darkening at the corners (0 = off)")
       ->check(CLI::Range(0.0, 0.95))->capture_default_str();
   app.add_option("--skin-detail", c.skin_detail, "amplitude of fine procedural skin texture (0 = off)")
@@ -98,8 +102,11 @@ int main(int argc, char** argv) {
     std::cerr << "headtrack-sim: " << r.error().message << "\n";
     return 1;
   }
-  std::cerr << "headtrack-sim: wrote " << r->images_written << " images (" << r->images_dropped
-            << " dropped) for " << r->frames << " frame sets to " << c.out.string() << " in "
-            << r->wall_s << " s (" << r->frame_sets_per_s << " frame sets/s)\n";
+  if (!quiet) {
+    std::cerr << "headtrack-sim: wrote " << r->images_written << " images (" << r->images_dropped
+              << " dropped) for " << r->frames << " frame sets to " << c.out.string() << " in "
+              << r->wall_s << " s (start-up " << r->setup_s << " s, " << r->frame_sets_per_s
+              << " frame sets/s)\n";
+  }
   return 0;
 }

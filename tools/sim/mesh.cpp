@@ -1,6 +1,7 @@
 // glTF binary reader (only what a single textured mesh needs) and texture loading.
 #include "tools/sim/mesh.hpp"
 
+#include <algorithm>
 #include <cstring>
 #include <fstream>
 #include <nlohmann/json.hpp>
@@ -59,6 +60,8 @@ Result<std::vector<double>> read_accessor(const Glb& glb, int index, int n,
   if (csize == 0 || type_count(acc.at("type").get<std::string>()) != n)
     return make_error(what + ": unsupported accessor type");
   const size_t count = acc.at("count").get<size_t>();
+  // Normalised integer attributes (allowed for TEXCOORD_0) map to [0, 1] or [-1, 1].
+  const bool normalized = acc.value("normalized", false);
   const json& view = glb.doc.at("bufferViews")[acc.at("bufferView").get<size_t>()];
   if (view.value("buffer", 0) != 0) return make_error(what + ": only buffer 0 is supported");
   const size_t stride =
@@ -80,6 +83,15 @@ Result<std::vector<double>> read_accessor(const Glb& glb, int index, int n,
         case 5123: { uint16_t x; std::memcpy(&x, q, 2); v = x; break; }
         case 5125: { uint32_t x; std::memcpy(&x, q, 4); v = x; break; }
         default: { float x; std::memcpy(&x, q, 4); v = x; break; }
+      }
+      if (normalized) {
+        switch (ctype) {
+          case 5120: v = std::max(v / 127.0, -1.0); break;
+          case 5121: v /= 255.0; break;
+          case 5122: v = std::max(v / 32767.0, -1.0); break;
+          case 5123: v /= 65535.0; break;
+          default: break;
+        }
       }
       out[i * static_cast<size_t>(n) + static_cast<size_t>(k)] = v;
     }

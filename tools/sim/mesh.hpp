@@ -35,6 +35,9 @@ void compute_normals(Mesh& mesh);
 // Rec. 601 luma). 8-bit keeps the 2048^2 head texture cache-friendly; albedo = value / 255.
 struct Texture {
   cv::Mat image;  // CV_8UC1, at least 2 x 2
+  // Texture coordinates outside [0, 1] repeat the image mirrored (seamless tiling for large
+  // background surfaces); otherwise they clamp to the edge.
+  bool mirrored_repeat = false;
 
   // From a CV_32F albedo in [0, 1] (clamped, rounded).
   static Texture from_albedo(const cv::Mat& albedo);

@@ -8,6 +8,7 @@
 #include <cmath>
 #include <functional>
 
+#include "pipeline/core/rigid.hpp"
 #include "tools/sim/rng.hpp"
 
 namespace headtrack::sim {
@@ -78,7 +79,7 @@ const std::vector<std::string>& Motion::names() {
 
 MotionSample Motion::sample(double t) const {
   if (table_.empty()) return {};
-  double tau = std::max(0.0, t * time_scale_);
+  double tau = std::max(0.0, time_offset_ + t * time_scale_);
   if (loop_ && duration_ > 0) tau = std::fmod(tau, duration_);
   const double f = tau / dt_;
   const size_t last = table_.size() - 1;
@@ -158,7 +159,7 @@ void MotionBuilder::laser(Motion& m, const MotionOptions& o) {
              [&](double a) {
                const double x = std::cos(a) - std::sin(a) * std::sin(a) / std::sqrt(2.0);
                const double y = std::cos(a) * std::sin(a);
-               return Eigen::Vector2d(Au * 0.95 * (x - 0.15) / 0.85, Av * 1.8 * y);
+               return Eigen::Vector2d(Au * 0.95 * x, Av * 1.8 * y);  // x in [-1, 1], y in +-0.5
              },
              180))
       pts.push_back(p);
@@ -350,6 +351,8 @@ Result<Motion> MotionBuilder::build(const MotionOptions& o) {
   const Eigen::Vector3d centre = o.T_rig_head_ref.translation();
   if (!(o.scale >= 0) || !(o.speed > 0))
     return make_error("--motion-scale must be >= 0 and --motion-speed > 0");
+  if (!(o.offset_s >= 0)) return make_error("--motion-offset must be >= 0");
+  m.time_offset_ = o.offset_s;
   if (o.name == "laser") {
     m.pivot_rig_ = o.T_rig_head_ref * o.neck_pivot_head;
     laser(m, o);
@@ -372,17 +375,20 @@ Result<Motion> MotionBuilder::build(const MotionOptions& o) {
     }
     robot(m, o, levels);
   } else if (o.name == "robot-poses") {
-    // The reference, then 19 arbitrary poses within +-10 mm and +-10 deg per axis (seeded).
+    // The reference, then 19 arbitrary poses within +-10 mm and +-10 deg per axis (seeded;
+    // angles as in pipeline/core/rigid.hpp euler_xyz_deg, about the head centre).
     m.pivot_rig_ = centre;
     Rng rng(stream_seed(o.seed, 0x20b07));
     std::vector<MotionSample> levels(1);
+    const Eigen::Matrix3d& R_ref = o.T_rig_head_ref.linear();
     for (int k = 0; k < 19; ++k) {
-      Channels c;
-      c.yaw = rng.uniform(-10, 10);
-      c.pitch = rng.uniform(-10, 10);
-      c.roll = rng.uniform(-10, 10);
-      c.t = Eigen::Vector3d(rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01));
-      levels.push_back(to_sample(c, o.T_rig_head_ref.linear()));
+      const Eigen::Vector3d deg(rng.uniform(-10, 10), rng.uniform(-10, 10), rng.uniform(-10, 10));
+      const Eigen::AngleAxisd aa(from_euler_xyz_deg(deg));
+      MotionSample s;
+      s.rotvec = R_ref * aa.axis() * aa.angle();
+      s.translation = R_ref * Eigen::Vector3d(rng.uniform(-0.01, 0.01), rng.uniform(-0.01, 0.01),
+                                              rng.uniform(-0.01, 0.01));
+      levels.push_back(s);
     }
     robot(m, o, levels);
   } else if (o.name == "static") {

@@ -37,6 +37,7 @@ class Motion {
   const std::vector<MotionSegment>& segments() const { return segments_; }
   const Eigen::Vector3d& pivot_rig() const { return pivot_rig_; }
   double time_scale() const { return time_scale_; }
+  double time_offset() const { return time_offset_; }
   bool loops() const { return loop_; }
 
  private:
@@ -46,7 +47,8 @@ class Motion {
   Eigen::Vector3d pivot_rig_ = Eigen::Vector3d::Zero();
   double dt_ = 1e-3;
   double duration_ = 0;
-  double time_scale_ = 1;  // motion time = time_scale * sequence time
+  double time_scale_ = 1;  // motion time = time_offset + time_scale * sequence time
+  double time_offset_ = 0;
   bool loop_ = false;
   std::vector<MotionSample> table_;
   std::vector<MotionSegment> segments_;
@@ -57,6 +59,7 @@ struct MotionOptions {
   double scale = 1.0;       // amplitude factor (laser, clinical)
   double speed = 1.0;       // time factor: >1 plays the programme faster (laser)
   bool fit = false;         // time-scale the laser programme to exactly the sequence length
+  double offset_s = 0;      // programme time at frame 0 (laser: start inside a segment)
   double sequence_s = 0;    // sequence duration (frames / rate)
   uint64_t seed = 0;
   Eigen::Isometry3d T_rig_head_ref = Eigen::Isometry3d::Identity();

@@ -32,6 +32,7 @@ struct TexelView {
   size_t stride;  // floats per row
   float max_x, max_y;  // last texel coordinate
   int last_x0, last_y0;  // largest valid top-left texel of a 2x2 footprint
+  bool mirrored;
 
   explicit TexelView(const Texture& t)
       : data(t.image.ptr<uint8_t>(0)),
@@ -39,10 +40,24 @@ struct TexelView {
         max_x(static_cast<float>(t.image.cols - 1)),
         max_y(static_cast<float>(t.image.rows - 1)),
         last_x0(std::max(0, t.image.cols - 2)),
-        last_y0(std::max(0, t.image.rows - 2)) {}
+        last_y0(std::max(0, t.image.rows - 2)),
+        mirrored(t.mirrored_repeat) {}
+
+  // Folds a texel coordinate into [0, last] by reflecting about the first and last texel
+  // centres: continuous across tile borders, so tiling shows no seams.
+  static float reflect(float x, float last) {
+    const float period = 2 * last;
+    x = std::fmod(std::abs(x), period);
+    return x > last ? period - x : x;
+  }
 
   // Bilinear at texel coordinates (texel centres at integers), clamped to the edge.
+  template <bool kMirrored>
   inline float sample(float tx, float ty) const {
+    if constexpr (kMirrored) {
+      tx = reflect(tx, max_x);
+      ty = reflect(ty, max_y);
+    }
     tx = std::clamp(tx, 0.0f, max_x);
     ty = std::clamp(ty, 0.0f, max_y);
     const int x0 = std::min(static_cast<int>(tx), last_x0);
@@ -60,6 +75,7 @@ struct TexelView {
 // Rasterises one screen-space triangle (either winding) into buf. Texture coordinates are in
 // texel units. Row spans and row-start values are computed in double; the per-pixel steps
 // along a row are float (errors stay far below a texel or a depth ulp over one row).
+template <bool kMirrored>
 long draw_triangle(const ScreenVertex& a, const ScreenVertex& b, const ScreenVertex& c,
                    const TexelView& tex, RasterBuffer& buf) {
   const double area = (b.x - a.x) * (c.y - a.y) - (b.y - a.y) * (c.x - a.x);
@@ -100,18 +116,26 @@ long draw_triangle(const ScreenVertex& a, const ScreenVertex& b, const ScreenVer
   const float dizx = static_cast<float>(izx), duzx = static_cast<float>(uzx),
               dvzx = static_cast<float>(vzx), dszx = static_cast<float>(szx);
 
+  // Per edge: the row's crossing is x = -(ey*y + e0) / ex = sy*y + s0; edges with ex > 0 bound the
+  // span from the left, ex < 0 from the right, ex == 0 either admit or reject whole rows.
+  std::array<double, 3> sy{}, s0{};
+  for (size_t i = 0; i < 3; ++i) {
+    if (ex[i] != 0) {
+      sy[i] = -ey[i] / ex[i];
+      s0[i] = -e0[i] / ex[i];
+    }
+  }
   long written = 0;
   for (int y = y_lo; y <= y_hi; ++y) {
-    // Exact span of pixel centres inside all three edges on this row.
+    // Span of pixel centres inside all three edges on this row.
     double span_lo = x_lo, span_hi = x_hi;
     bool empty = false;
     for (size_t i = 0; i < 3; ++i) {
-      const double rest = ey[i] * y + e0[i];
       if (ex[i] > 0) {
-        span_lo = std::max(span_lo, -rest / ex[i]);
+        span_lo = std::max(span_lo, sy[i] * y + s0[i]);
       } else if (ex[i] < 0) {
-        span_hi = std::min(span_hi, -rest / ex[i]);
-      } else if (rest < 0) {
+        span_hi = std::min(span_hi, sy[i] * y + s0[i]);
+      } else if (ey[i] * y + e0[i] < 0) {
         empty = true;
       }
     }
@@ -129,7 +153,7 @@ long draw_triangle(const ScreenVertex& a, const ScreenVertex& b, const ScreenVer
       if (iz > dep[x]) {
         const float z = 1.0f / iz;
         dep[x] = iz;
-        col[x] = sz * z * tex.sample(uz * z, vz * z);
+        col[x] = sz * z * tex.sample<kMirrored>(uz * z, vz * z);
         ++written;
       }
       iz += dizx;
@@ -161,9 +185,10 @@ int clip_near(const std::array<ClipVertex, 3>& in, double near_z, std::array<Cli
 }  // namespace
 
 float sample_texture(const Texture& tex, float u, float v) {
-  return TexelView(tex).sample(u * static_cast<float>(tex.image.cols) - 0.5f,
-                               v * static_cast<float>(tex.image.rows) - 0.5f) /
-         255.0f;
+  const TexelView view(tex);
+  const float tx = u * static_cast<float>(tex.image.cols) - 0.5f;
+  const float ty = v * static_cast<float>(tex.image.rows) - 0.5f;
+  return (view.mirrored ? view.sample<true>(tx, ty) : view.sample<false>(tx, ty)) / 255.0f;
 }
 
 RasterStats rasterize(const PinholeCanvas& canvas, const DrawItem& item, RasterBuffer& buf) {
@@ -173,6 +198,8 @@ RasterStats rasterize(const PinholeCanvas& canvas, const DrawItem& item, RasterB
   const Mesh& mesh = *item.mesh;
   const size_t nv = P.size();
   const TexelView tex(*item.texture);
+  // The per-frame head texture clamps (fast path); tiled background textures reflect.
+  auto draw = tex.mirrored ? &draw_triangle<true> : &draw_triangle<false>;
   const double tw = item.texture->image.cols, th = item.texture->image.rows;
   // Texture coordinates in texels (affine in uv, so still perspective-correct).
   auto clip_vertex = [&](size_t i) {
@@ -203,7 +230,7 @@ RasterStats rasterize(const PinholeCanvas& canvas, const DrawItem& item, RasterB
       if (std::max({a.x, b.x, c.x}) < bx0 || std::min({a.x, b.x, c.x}) > bx1 ||
           std::max({a.y, b.y, c.y}) < by0 || std::min({a.y, b.y, c.y}) > by1)
         continue;  // outside the buffer
-      const long w = draw_triangle(a, b, c, tex, buf);
+      const long w = draw(a, b, c, tex, buf);
       stats.pixels_written += w;
       ++stats.triangles_drawn;
       continue;
@@ -214,7 +241,7 @@ RasterStats rasterize(const PinholeCanvas& canvas, const DrawItem& item, RasterB
     std::array<ClipVertex, 4> poly;
     const int n = clip_near(in, canvas.near_z, poly);
     for (int k = 1; k + 1 < n; ++k) {
-      const long w = draw_triangle(to_screen(canvas, poly[0]),
+      const long w = draw(to_screen(canvas, poly[0]),
                                    to_screen(canvas, poly[static_cast<size_t>(k)]),
                                    to_screen(canvas, poly[static_cast<size_t>(k + 1)]),
                                    tex, buf);

@@ -36,6 +36,8 @@ RigSetup make_pet4() {
     const double az = (p == 0 ? 1 : -1) * g.pair_azimuth_deg * kDeg;
     const Eigen::Vector3d v(std::cos(el) * std::sin(az), -std::sin(el), std::cos(el) * std::cos(az));
     const Eigen::Vector3d up = (Eigen::Vector3d::UnitY() - Eigen::Vector3d::UnitY().dot(v) * v).normalized();
+    // "Two pairs directed at opposite sides of the face" (seed 000 §2.1.1).
+    const Eigen::Vector3d target = g.target + Eigen::Vector3d((p == 0 ? 1 : -1) * g.side_offset, 0, 0);
     for (int k = 0; k < 2; ++k) {
       // The left camera of a pair (k = 0) sits at the image-left end of the baseline.
       const double half = 0.5 * g.pair_angle_deg * kDeg * (k == 0 ? -1 : 1);
@@ -51,7 +53,7 @@ RigSetup make_pet4() {
       c.cv = 481.5 + dcv[i];
       c.distortion = {-0.15 + dk1[i], 0.12, 0.0004, -0.0003};
       c.rate_hz = s.rate_hz;
-      c.T_rig_cam = look_at(g.target + g.distance * vc, g.target, Eigen::Vector3d::UnitY());
+      c.T_rig_cam = look_at(target + g.distance * vc, target, Eigen::Vector3d::UnitY());
       s.rig.cameras.push_back(c);
     }
   }

@@ -27,7 +27,8 @@ struct RigSetup {
 
 // pet4 geometry constants (documented in docs/simulator.md).
 struct Pet4Geometry {
-  Eigen::Vector3d target = Eigen::Vector3d(0, -0.06, 0.09);  // face point the cameras aim at
+  Eigen::Vector3d target = Eigen::Vector3d(0, -0.06, 0.09);  // face centre (head frame)
+  double side_offset = 0.035;   // pairs aim at opposite sides of the face: target +-x (m)
   double distance = 0.60;       // camera centre to target, m
   double elevation_deg = 45;    // towards the feet: line of sight 135 deg to the head-feet axis
   double pair_azimuth_deg = 25; // pair centres at +-25 deg about the head's long axis

@@ -15,16 +15,22 @@ namespace {
 
 using SurfaceFn = std::function<Eigen::Vector3d(double s, double t)>;
 
-// A (ns x nt)-quad grid over the parameter square [0,1]^2 with uv = (s, t). Faces are wound so
-// their normal is (dP/ds x dP/dt) when flip is false.
-Mesh make_grid(const SurfaceFn& f, int ns, int nt, bool flip = false,
-               const std::function<bool(double, double)>& keep = {}) {
+// Texture tiles per unit of the parameters for a surface of the given size (m) and tile (m).
+Eigen::Vector2d tiles(double size_s, double size_t, double tile) {
+  return {size_s / tile, size_t / tile};
+}
+
+// A (ns x nt)-quad grid over the parameter square [0,1]^2 with uv = (s, t) * uv_scale (textures
+// repeat mirrored beyond 1). Faces are wound so their normal is (dP/ds x dP/dt) when flip is
+// false.
+Mesh make_grid(const SurfaceFn& f, int ns, int nt, const Eigen::Vector2d& uv_scale,
+               bool flip = false, const std::function<bool(double, double)>& keep = {}) {
   Mesh m;
   for (int j = 0; j <= nt; ++j) {
     for (int i = 0; i <= ns; ++i) {
       const double s = static_cast<double>(i) / ns, t = static_cast<double>(j) / nt;
       m.positions.push_back(f(s, t).cast<float>());
-      m.uvs.emplace_back(static_cast<float>(s), static_cast<float>(t));
+      m.uvs.emplace_back(static_cast<float>(s * uv_scale.x()), static_cast<float>(t * uv_scale.y()));
     }
   }
   auto idx = [ns](int i, int j) { return static_cast<uint32_t>(j * (ns + 1) + i); };
@@ -46,8 +52,9 @@ Mesh make_grid(const SurfaceFn& f, int ns, int nt, bool flip = false,
 }
 
 Mesh make_plane(const Eigen::Vector3d& origin, const Eigen::Vector3d& ds, const Eigen::Vector3d& dt,
-                int n = 8) {
-  return make_grid([=](double s, double t) { return origin + s * ds + t * dt; }, n, n);
+                double tile, int n = 8) {
+  return make_grid([=](double s, double t) { return origin + s * ds + t * dt; }, n, n,
+                   tiles(ds.norm(), dt.norm(), tile));
 }
 
 void transform_mesh(Mesh& m, const Eigen::Isometry3d& T) {
@@ -74,7 +81,7 @@ cv::Mat octave_noise(Rng& rng, int size, int coarsest, double falloff) {
     n *= 2;
     amp *= falloff;
     total += amp;
-    acc += amp * white(n);
+    cv::scaleAdd(white(n), amp, acc, acc);
   }
   if (n != size) cv::resize(acc, acc, cv::Size(size, size), 0, 0, cv::INTER_LINEAR);
   return acc * (1.0 / total);
@@ -101,7 +108,8 @@ std::shared_ptr<Texture> procedural_texture(uint64_t seed, int size, double mean
                                             int style) {
   Rng rng(stream_seed(seed, 0x7e47, static_cast<uint64_t>(style)));
   // Base: multi-octave value noise (blotches at every scale give SIFT blobs at every octave).
-  cv::Mat img = 2.0 * octave_noise(rng, size, 4, 0.75);
+  cv::Mat img = octave_noise(rng, size, 4, 0.75);
+  img *= 2.0;
   auto rnd_pt = [&] { return cv::Point(rng.uniform_int(0, size - 1), rng.uniform_int(0, size - 1)); };
   auto rnd_val = [&] { return cv::Scalar(rng.uniform(-0.6, 0.6)); };
   switch (style) {
@@ -143,9 +151,11 @@ std::shared_ptr<Texture> procedural_texture(uint64_t seed, int size, double mean
       break;
   }
   cv::GaussianBlur(img, img, cv::Size(0, 0), 0.7);
-  cv::Mat albedo = mean + contrast * img;
-  cv::max(albedo, 0.02, albedo);
-  return std::make_shared<Texture>(Texture::from_albedo(albedo));
+  img.convertTo(img, CV_32F, contrast, mean);
+  cv::max(img, 0.02, img);
+  auto tex = std::make_shared<Texture>(Texture::from_albedo(img));
+  tex->mirrored_repeat = true;
+  return tex;
 }
 
 Scene build_scene(const HeadModel& head, const SceneOptions& o) {
@@ -166,7 +176,7 @@ Scene build_scene(const HeadModel& head, const SceneOptions& o) {
   };
 
   // The scan's shoulders and chest: static skin below the neck blend.
-  {
+  if (o.include_body) {
     auto skin = std::make_shared<Texture>(head.texture);
     add("body", head.body, skin, true);
   }
@@ -180,14 +190,14 @@ Scene build_scene(const HeadModel& head, const SceneOptions& o) {
           return Eigen::Vector3d(r * std::sin(a), chin_y - 0.01 + t * (crown_y + 0.09 - chin_y),
                                  axis_z - r * std::cos(a));
         },
-        48, 24);
+        48, 24, tiles(r * (a1 - a0), crown_y + 0.09 - chin_y, 0.20));
     add("headrest", m, procedural_texture(seed, 1024, 0.45, 0.5, 0), false);
   }
   // Bed: the patient pallet under the body and headrest.
   add("bed",
       make_plane(Eigen::Vector3d(-0.30, -1.6, bed_z), Eigen::Vector3d(0.6, 0, 0),
-                 Eigen::Vector3d(0, 2.0, 0)),
-      procedural_texture(seed + 1, 2048, 0.35, 0.5, 1), true);
+                 Eigen::Vector3d(0, 2.0, 0), 0.35),
+      procedural_texture(seed + 1, 1024, 0.35, 0.5, 1), true);
   // Gown over the chest: half an elliptic cylinder along y, up to the bust's lower chest.
   {
     double top_y = -1e9;
@@ -201,8 +211,8 @@ Scene build_scene(const HeadModel& head, const SceneOptions& o) {
           return Eigen::Vector3d(0.215 * std::cos(a), y_end + t * (y_top - y_end),
                                  bed_z + 0.19 * std::sin(a));
         },
-        40, 60, true);
-    add("gown", m, procedural_texture(seed + 2, 2048, 0.55, 0.55, 1), true);
+        40, 60, tiles(M_PI * 0.2, y_top - y_end, 0.30), true);
+    add("gown", m, procedural_texture(seed + 2, 1024, 0.55, 0.55, 1), true);
     // Collar: a rolled towel around the gown's neckline.
     Mesh c = make_grid(
         [=](double s, double t) {
@@ -213,30 +223,35 @@ Scene build_scene(const HeadModel& head, const SceneOptions& o) {
           return Eigen::Vector3d(centre + 0.022 * (std::cos(b) * radial +
                                                    std::sin(b) * Eigen::Vector3d::UnitY()));
         },
-        40, 12, true);
+        40, 12, tiles(M_PI * 0.2, 2 * M_PI * 0.022, 0.12), true);
     add("collar", c, procedural_texture(seed + 3, 1024, 0.7, 0.4, 1), true);
   }
   // Room: floor under the bed, the gantry face beyond the crown, side walls, ceiling.
   const double floor_z = bed_z - 0.7;
   add("floor",
-      make_plane(Eigen::Vector3d(-2, -3, floor_z), Eigen::Vector3d(4, 0, 0), Eigen::Vector3d(0, 4, 0)),
-      procedural_texture(seed + 4, 2048, 0.4, 0.6, 3), true);
-  add("gantry",
-      make_plane(Eigen::Vector3d(-2, crown_y + 0.30, floor_z), Eigen::Vector3d(4, 0, 0),
-                 Eigen::Vector3d(0, 0, 3.5)),
-      procedural_texture(seed + 5, 2048, 0.6, 0.6, 2), true);
+      make_plane(Eigen::Vector3d(-2, -3, floor_z), Eigen::Vector3d(4, 0, 0), Eigen::Vector3d(0, 4, 0), 0.8),
+      procedural_texture(seed + 4, 1024, 0.4, 0.6, 3), true);
+  {
+    // The plane's v runs up (+z) and the cameras look up at it: flip so its labels read upright.
+    auto tex = procedural_texture(seed + 5, 1024, 0.6, 0.6, 2);
+    cv::flip(tex->image, tex->image, 0);
+    add("gantry",
+        make_plane(Eigen::Vector3d(-2, crown_y + 0.30, floor_z), Eigen::Vector3d(4, 0, 0),
+                   Eigen::Vector3d(0, 0, 3.5), 0.7),
+        tex, true);
+  }
   add("wall_left",
-      make_plane(Eigen::Vector3d(1.5, -3, floor_z), Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(0, 4, 0)),
-      procedural_texture(seed + 6, 2048, 0.5, 0.6, 2), true);
+      make_plane(Eigen::Vector3d(1.5, -3, floor_z), Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(0, 4, 0), 1.0),
+      procedural_texture(seed + 6, 1024, 0.5, 0.6, 2), true);
   add("wall_right",
-      make_plane(Eigen::Vector3d(-1.5, -3, floor_z), Eigen::Vector3d(0, 4, 0), Eigen::Vector3d(0, 0, 3.5)),
-      procedural_texture(seed + 7, 2048, 0.5, 0.6, 2), true);
+      make_plane(Eigen::Vector3d(-1.5, -3, floor_z), Eigen::Vector3d(0, 4, 0), Eigen::Vector3d(0, 0, 3.5), 1.0),
+      procedural_texture(seed + 7, 1024, 0.5, 0.6, 2), true);
   add("ceiling",
-      make_plane(Eigen::Vector3d(-2, -3, floor_z + 3.5), Eigen::Vector3d(0, 4, 0), Eigen::Vector3d(4, 0, 0)),
-      procedural_texture(seed + 8, 1024, 0.7, 0.3, 3), true);
+      make_plane(Eigen::Vector3d(-2, -3, floor_z + 3.5), Eigen::Vector3d(0, 4, 0), Eigen::Vector3d(4, 0, 0), 1.0),
+      procedural_texture(seed + 8, 512, 0.7, 0.3, 3), true);
   add("wall_feet",
-      make_plane(Eigen::Vector3d(-2, -3, floor_z), Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(4, 0, 0)),
-      procedural_texture(seed + 9, 1024, 0.5, 0.5, 2), true);
+      make_plane(Eigen::Vector3d(-2, -3, floor_z), Eigen::Vector3d(0, 0, 3.5), Eigen::Vector3d(4, 0, 0), 1.0),
+      procedural_texture(seed + 9, 512, 0.5, 0.5, 2), true);
 
   if (o.kind == SceneKind::kMriCoil) {
     // Head coil: a shell of radius coil_radius around the head's long axis over the front of the
@@ -254,19 +269,19 @@ Scene build_scene(const HeadModel& head, const SceneOptions& o) {
           const double a = a0 + s * (a1 - a0);
           return Eigen::Vector3d(r * std::sin(a), y0 + t * (y1 - y0), r * std::cos(a));
         },
-        ns, nt, false, [=](double s, double t) {
+        ns, nt, tiles(r * (a1 - a0), y1 - y0, 0.10), false, [=](double s, double t) {
           const double a = a0 + s * (a1 - a0), y = y0 + t * (y1 - y0);
           return !(std::abs(a - wa) < half_a && std::abs(y - wc.y()) < o.window_half_height);
         });
-    add("coil", shell, procedural_texture(seed + 10, 2048, 0.75, 0.45, 4), false);
+    add("coil", shell, procedural_texture(seed + 10, 1024, 0.75, 0.45, 4), false);
     // Bore: cylinder of 30 cm radius around everything.
     Mesh bore = make_grid(
         [=](double s, double t) {
           const double a = 2 * M_PI * s;
           return Eigen::Vector3d(0.30 * std::sin(a), -1.5 + 3.0 * t, 0.30 * std::cos(a));
         },
-        72, 30, true);
-    add("bore", bore, procedural_texture(seed + 11, 2048, 0.65, 0.4, 2), false);
+        72, 30, tiles(2 * M_PI * 0.30, 3.0, 0.5), true);
+    add("bore", bore, procedural_texture(seed + 11, 1024, 0.65, 0.4, 2), false);
   }
   scene.lighting = Lighting{};
   if (o.kind == SceneKind::kPet) {

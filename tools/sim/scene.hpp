@@ -46,6 +46,9 @@ struct SceneOptions {
   Eigen::Vector3d window_centre_head = Eigen::Vector3d(0, 0.05, 0.1);
   double window_half_width = 0.045, window_half_height = 0.032;
   double coil_radius = 0.135;  // metres from the head's long axis
+  // The scan's shoulders as static background; false when they move (leave-pair events shift
+  // the whole subject) and are rendered with the head instead.
+  bool include_body = true;
 };
 
 Scene build_scene(const HeadModel& head, const SceneOptions& options);

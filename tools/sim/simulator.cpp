@@ -53,15 +53,19 @@ bool parse_range(const std::string& s, int& f0, int& f1) {
   }
 }
 
-Eigen::Isometry3d apply_offset(const Eigen::Isometry3d& T, const Eigen::Vector3d& rotvec,
+// Rotation by s * rotvec about the centre c, then translation by s * translation.
+Eigen::Isometry3d offset_about(const Eigen::Vector3d& c, const Eigen::Vector3d& rotvec,
                                const Eigen::Vector3d& translation, double s) {
-  // Rotation about the current head centre, then translation, scaled by s.
   Eigen::Isometry3d E = Eigen::Isometry3d::Identity();
   const double a = rotvec.norm() * s;
   if (a > 0) E.linear() = Eigen::AngleAxisd(a, rotvec.normalized()).toRotationMatrix();
-  const Eigen::Vector3d c = T.translation();
   E.translation() = c - E.linear() * c + s * translation;
-  return E * T;
+  return E;
+}
+
+Eigen::Isometry3d apply_offset(const Eigen::Isometry3d& T, const Eigen::Vector3d& rotvec,
+                               const Eigen::Vector3d& translation, double s) {
+  return offset_about(T.translation(), rotvec, translation, s) * T;
 }
 
 void emit_vec(YAML::Emitter& y, const Eigen::Vector3d& v) {
@@ -111,7 +115,7 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const SimConfig& c) {
   sim->config_ = c;
   if (c.frames < 1) return make_error("--frames must be >= 1");
   if (!(c.drop_rate >= 0 && c.drop_rate <= 1)) return make_error("--drop-rate must be in [0, 1]");
-  if (c.supersample < 1 || c.supersample > 4) return make_error("--supersample must be 1..4");
+  if (c.supersample < 0 || c.supersample > 4) return make_error("--supersample must be 0..4");
   if (c.blur_subframes < 0 || c.max_subframes < 1 || c.max_subframes > 64)
     return make_error("--blur-subframes must be >= 0 and --max-subframes 1..64");
   if (!(c.vignetting >= 0 && c.vignetting < 1)) return make_error("--vignetting must be in [0, 1)");
@@ -126,6 +130,9 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const SimConfig& c) {
     sim->rig_.T_rig_head_ref.translation() = Eigen::Vector3d(h[0], h[1], h[2]) * 1e-3;
     sim->rig_.head_placement = "--head-pose";
   }
+  // Anti-aliasing by default where it is cheap: the small mri2 images. pet4's four 1.2 MP views
+  // at 2x would cost ~3x the raster time (docs/simulator.md, "Speed").
+  if (c.supersample == 0) sim->config_.supersample = sim->rig_.name.rfind("mri2", 0) == 0 ? 2 : 1;
   sim->exposure_s_ = c.exposure_ms >= 0 ? c.exposure_ms * 1e-3 : sim->rig_.exposure_s;
   if (sim->exposure_s_ * sim->rig_.rate_hz > 1.0)
     return make_error("--exposure-ms is longer than the frame period");
@@ -141,8 +148,23 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const SimConfig& c) {
   if (!head) return head.error();
   sim->head_ = std::move(*head);
 
+  bool body_moves = false;
+  for (const auto& spec : c.events) body_moves = body_moves || spec.rfind("leave-pair", 0) == 0;
   SceneOptions so = sim->rig_.scene_options;
   so.kind = sim->rig_.scene;
+  so.include_body = !body_moves;
+  // The per-frame mesh: head (with its neck blend), plus the shoulders when they can move.
+  sim->subject_ = sim->head_.head;
+  sim->subject_weight_ = sim->head_.weight;
+  if (body_moves) {
+    const Mesh& b = sim->head_.body;
+    const uint32_t base = static_cast<uint32_t>(sim->subject_.positions.size());
+    sim->subject_.positions.insert(sim->subject_.positions.end(), b.positions.begin(), b.positions.end());
+    sim->subject_.normals.insert(sim->subject_.normals.end(), b.normals.begin(), b.normals.end());
+    sim->subject_.uvs.insert(sim->subject_.uvs.end(), b.uvs.begin(), b.uvs.end());
+    for (const auto& t : b.triangles) sim->subject_.triangles.push_back({t[0] + base, t[1] + base, t[2] + base});
+    sim->subject_weight_.resize(sim->subject_.positions.size(), 0.0f);
+  }
   so.seed = c.seed;
   so.T_rig_head_ref = sim->rig_.T_rig_head_ref;
   sim->scene_ = build_scene(sim->head_, so);
@@ -152,6 +174,7 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const SimConfig& c) {
   mo.scale = c.motion_scale;
   mo.speed = c.motion_speed;
   mo.fit = c.motion_fit;
+  mo.offset_s = c.motion_offset_s;
   mo.sequence_s = c.frames / sim->rig_.rate_hz;
   mo.seed = c.seed;
   mo.T_rig_head_ref = sim->rig_.T_rig_head_ref;
@@ -193,8 +216,8 @@ Result<std::unique_ptr<Simulator>> Simulator::create(const SimConfig& c) {
     for (int t = 0; t < std::min(nthreads, ncam); ++t) {
       pool.emplace_back([&] {
         for (int i = next++; i < ncam; i = next++) {
-          auto v = CameraView::create(sim->rig_.rig.cameras[static_cast<size_t>(i)], c.supersample,
-                                      c.vignetting);
+          auto v = CameraView::create(sim->rig_.rig.cameras[static_cast<size_t>(i)],
+                                      sim->config_.supersample, c.vignetting);
           if (!v) {
             errors[static_cast<size_t>(i)] = v.error().message;
             continue;
@@ -217,15 +240,29 @@ int64_t Simulator::frame_time_ns(int frame) const {
   return config_.t0_ns + std::llround(frame * 1e9 / rig_.rate_hz);
 }
 
-Eigen::Isometry3d Simulator::head_pose(double t) const {
-  Eigen::Isometry3d T = motion_.pose(t);
+Simulator::Offsets Simulator::event_offsets(double t, const Eigen::Isometry3d& T) const {
+  Offsets o;
   const double frame = t * rig_.rate_hz;
   for (const auto& e : events_) {
     if (e.kind != "leave-pair") continue;
     const double s = envelope(frame, e.f0, e.f1);
-    if (s > 0) T = apply_offset(T, e.rotvec, e.translation, s);
+    if (s <= 0) continue;
+    const Eigen::Isometry3d shift = offset_about(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), e.translation, s);
+    o.body = shift * o.body;
+    // The turn is about the head centre after the shift; the neck blend absorbs it.
+    o.head = offset_about((shift * o.head * T).translation(), e.rotvec, Eigen::Vector3d::Zero(), s) *
+             shift * o.head;
   }
-  return T;
+  return o;
+}
+
+Eigen::Isometry3d Simulator::head_pose(double t) const {
+  const Eigen::Isometry3d T = motion_.pose(t);
+  return event_offsets(t, T).head * T;
+}
+
+Eigen::Isometry3d Simulator::body_pose(double t) const {
+  return event_offsets(t, motion_.pose(t)).body * rig_.T_rig_head_ref;
 }
 
 std::array<float, 3> Simulator::face_actions(double t) const {
@@ -276,23 +313,26 @@ std::vector<cv::Mat> Simulator::render_frame(int frame, RenderScratch& scratch, 
   const double t = frame / rig_.rate_hz;
   const int K = subframes_for(t);
   if (subframes) *subframes = K;
-  const Eigen::Isometry3d& T_ref = rig_.T_rig_head_ref;
   std::vector<HeadInstant> instants(static_cast<size_t>(K));
   std::vector<Eigen::Vector3f> deformed;
-  const size_t nv = head_.head.positions.size();
+  const size_t nv = subject_.positions.size();
   for (int k = 0; k < K; ++k) {
     const double tk = K == 1 ? t : t + exposure_s_ * ((k + 0.5) / K - 0.5);
-    const Eigen::Isometry3d T = head_pose(tk);
+    const Eigen::Isometry3d M = motion_.pose(tk);
+    const Offsets E = event_offsets(tk, M);
+    const Eigen::Isometry3d T = E.head * M, B = E.body * rig_.T_rig_head_ref;
     deform_head(head_, face_actions(tk), deformed);
-    const Eigen::Matrix3f R = T.linear().cast<float>(), Rr = T_ref.linear().cast<float>();
-    const Eigen::Vector3f tt = T.translation().cast<float>(), tr = T_ref.translation().cast<float>();
+    deformed.insert(deformed.end(), subject_.positions.begin() + static_cast<long>(deformed.size()),
+                    subject_.positions.end());  // the body does not deform
+    const Eigen::Matrix3f R = T.linear().cast<float>(), Rr = B.linear().cast<float>();
+    const Eigen::Vector3f tt = T.translation().cast<float>(), tr = B.translation().cast<float>();
     HeadInstant& inst = instants[static_cast<size_t>(k)];
     inst.p_rig.resize(nv);
     inst.shade.resize(nv);
     for (size_t i = 0; i < nv; ++i) {
-      const float w = head_.weight[i];
+      const float w = subject_weight_[i];
       const Eigen::Vector3f& p = deformed[i];
-      const Eigen::Vector3f& n = head_.head.normals[i];
+      const Eigen::Vector3f& n = subject_.normals[i];
       if (w >= 1.0f) {
         inst.p_rig[i] = R * p + tt;
         inst.shade[i] = scene_.lighting.shade((R * n).cast<double>());
@@ -306,7 +346,7 @@ std::vector<cv::Mat> Simulator::render_frame(int frame, RenderScratch& scratch, 
   std::vector<cv::Mat> images(views_.size());
   for (size_t c = 0; c < views_.size(); ++c) {
     if (dropped(frame, static_cast<int>(c))) continue;
-    const HeadPatch patch = views_[c].render_head(head_.head, head_.texture, instants, scratch);
+    const HeadPatch patch = views_[c].render_head(subject_, head_.texture, instants, scratch);
     images[c] = views_[c].expose(patch, config_.sensor,
                                  stream_seed(config_.seed, static_cast<uint64_t>(frame), c, 0x9015e),
                                  &scratch);
@@ -315,8 +355,9 @@ std::vector<cv::Mat> Simulator::render_frame(int frame, RenderScratch& scratch, 
 }
 
 Result<void> Simulator::resolve_leave_pair(SimEvent& e) {
-  // Search a head offset (translation, and a turn about the head's long axis) that takes the
-  // face out of pair P's images while at least one other camera still sees most of it.
+  // Search the smallest shift of the subject (head and shoulders together, like seed 000's S11
+  // lying off-centre), with a turn of the head about its long axis, that takes the face out of
+  // pair P's images while at least one other camera still sees most of it.
   const auto& pair = rig_.pairs[static_cast<size_t>(e.index)];
   const double tm = 0.5 * (e.f0 + e.f1) / rig_.rate_hz;
   const Eigen::Isometry3d T = motion_.pose(tm);
@@ -325,8 +366,10 @@ Result<void> Simulator::resolve_leave_pair(SimEvent& e) {
     int n = 0;
     for (const auto& l : head_.landmarks) {
       const Eigen::Vector3d p = Th * l.p_head;
+      // Facing the camera: the landmark's direction from the head centre approximates the
+      // skin normal well enough to tell the face from the back of the head.
       const Eigen::Vector3d outward = Th.linear() * l.p_head.normalized();
-      if (outward.dot(cam.center_rig() - p) <= 0) continue;
+      if (outward.dot((cam.center_rig() - p).normalized()) <= 0.15) continue;
       const auto px = cam.project_rig(p);
       if (px && cam.in_image(*px, 5)) ++n;
     }
@@ -334,18 +377,23 @@ Result<void> Simulator::resolve_leave_pair(SimEvent& e) {
   };
   const Eigen::Vector3d up = T.linear() * Eigen::Vector3d::UnitY();
   double best_cost = 1e18;
-  for (int dx = -1; dx <= 1; ++dx) {
-    for (int dy = -1; dy <= 1; ++dy) {
-      for (int dz = -1; dz <= 1; ++dz) {
-        if (dx == 0 && dy == 0 && dz == 0) continue;
-        const Eigen::Vector3d dir = Eigen::Vector3d(dx, dy, dz).normalized();
+  // Shifts stay in the bed's plane (the head frame's x-y plane at the reference): a subject lies
+  // off-centre sideways or along the bed, not in the air.
+  const Eigen::Matrix3d R_ref = rig_.T_rig_head_ref.linear();
+  for (int dx = -2; dx <= 2; ++dx) {
+    for (int dy = -2; dy <= 2; ++dy) {
+      {
+        const bool still = dx == 0 && dy == 0;
+        const Eigen::Vector3d dir = still ? Eigen::Vector3d::Zero()
+                                          : Eigen::Vector3d(R_ref * Eigen::Vector3d(dx, dy, 0).normalized());
         for (int yaw = -45; yaw <= 45; yaw += 15) {
-          for (int mm = 10; mm <= 300; mm += 10) {
-            const double cost = mm + 0.5 * std::abs(yaw);
+          for (int mm = 0; mm <= (still ? 0 : 300); mm += 10) {
+            const double cost = mm + 2.0 * std::abs(yaw);  // prefer shifting to turning
             if (cost >= best_cost) break;
             const Eigen::Vector3d rv = up * (yaw * kDeg);
             const Eigen::Vector3d tr = dir * (mm * 1e-3);
-            const Eigen::Isometry3d Th = apply_offset(T, rv, tr, 1.0);
+            const Eigen::Isometry3d shifted = offset_about(Eigen::Vector3d::Zero(), Eigen::Vector3d::Zero(), tr, 1.0) * T;
+            const Eigen::Isometry3d Th = apply_offset(shifted, rv, Eigen::Vector3d::Zero(), 1.0);
             const double in_pair = std::max(visible_fraction(Th, pair[0]), visible_fraction(Th, pair[1]));
             double others = 0;
             int n_others = 0;
@@ -354,7 +402,7 @@ Result<void> Simulator::resolve_leave_pair(SimEvent& e) {
               others = std::max(others, visible_fraction(Th, c));
               ++n_others;
             }
-            if (in_pair <= 0.1 && (n_others == 0 || others >= 0.5)) {
+            if (in_pair <= 0.25 && (n_others == 0 || others >= 0.75)) {
               best_cost = cost;
               e.rotvec = rv;
               e.translation = tr;
@@ -365,8 +413,8 @@ Result<void> Simulator::resolve_leave_pair(SimEvent& e) {
     }
   }
   if (best_cost >= 1e18)
-    return make_error("--event '" + e.spec + "': found no head offset that leaves pair " +
-                      std::to_string(e.index) + " while another camera keeps the face");
+    return make_error("--event '" + e.spec + "': found no shift (<= 30 cm) and turn (<= 45 deg) "
+                      "that leaves pair " + std::to_string(e.index) + " while another camera keeps the face");
   return {};
 }
 
@@ -437,6 +485,7 @@ Result<void> write_sim_yaml(const Simulator& sim, const SimSummary& summary,
   y << YAML::Key << "speed" << YAML::Value << c.motion_speed;
   y << YAML::Key << "fit" << YAML::Value << c.motion_fit;
   y << YAML::Key << "time_scale" << YAML::Value << m.time_scale();
+  y << YAML::Key << "time_offset_s" << YAML::Value << m.time_offset();
   y << YAML::Key << "programme_duration_s" << YAML::Value << m.duration();
   y << YAML::Key << "loops" << YAML::Value << m.loops();
   y << YAML::Key << "pivot_rig" << YAML::Value;
@@ -498,6 +547,7 @@ Result<void> write_sim_yaml(const Simulator& sim, const SimSummary& summary,
   y << YAML::Key << "images_written" << YAML::Value << summary.images_written;
   y << YAML::Key << "images_dropped" << YAML::Value << summary.images_dropped;
   y << YAML::Key << "wall_s" << YAML::Value << summary.wall_s;
+  y << YAML::Key << "setup_s" << YAML::Value << summary.setup_s;
   y << YAML::Key << "frame_sets_per_s" << YAML::Value << summary.frame_sets_per_s;
   y << YAML::EndMap;
   y << YAML::EndMap;
@@ -528,6 +578,7 @@ Result<SimSummary> run_simulation(const SimConfig& config, std::ostream* log) {
   auto sim_r = Simulator::create(config);
   if (!sim_r) return sim_r.error();
   const Simulator& sim = **sim_r;
+  const auto render_start = std::chrono::steady_clock::now();
 
   auto writer_r = DatasetWriter::create(config.out, sim.rig().rig);
   if (!writer_r) return writer_r.error();
@@ -587,7 +638,8 @@ Result<SimSummary> run_simulation(const SimConfig& config, std::ostream* log) {
   int last_reported = -1;
   auto report = [&](int n, bool final) {
     if (log == nullptr || !config.progress) return;
-    const double el = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
+    const double el =
+        std::chrono::duration<double>(std::chrono::steady_clock::now() - render_start).count();
     const double fps = el > 0 ? n / el : 0;
     if (tty) {
       const int width = 30, fill = frames > 0 ? width * n / frames : width;
@@ -622,8 +674,11 @@ Result<SimSummary> run_simulation(const SimConfig& config, std::ostream* log) {
   s.frames = frames;
   s.images_written = written;
   s.images_dropped = dropped;
-  s.wall_s = std::chrono::duration<double>(std::chrono::steady_clock::now() - start).count();
-  s.frame_sets_per_s = s.wall_s > 0 ? frames / s.wall_s : 0;
+  const auto end = std::chrono::steady_clock::now();
+  s.wall_s = std::chrono::duration<double>(end - start).count();
+  s.setup_s = std::chrono::duration<double>(render_start - start).count();
+  const double render_s = std::chrono::duration<double>(end - render_start).count();
+  s.frame_sets_per_s = render_s > 0 ? frames / render_s : 0;
   s.mean_subframes = static_cast<double>(subframes) / frames;
   report(frames, true);
   for (auto& d : drops) std::sort(d.begin(), d.end());

@@ -34,6 +34,7 @@ struct SimConfig {
   double motion_scale = 1.0;
   double motion_speed = 1.0;
   bool motion_fit = false;
+  double motion_offset_s = 0;
   std::vector<std::string> events;  // --event specs
   double drop_rate = 0;
 
@@ -43,7 +44,7 @@ struct SimConfig {
   double exposure_ms = -1;  // < 0: the rig's default
   int blur_subframes = 0;   // 0: adaptive from the predicted pixel motion
   int max_subframes = 16;
-  int supersample = 2;
+  int supersample = 0;      // 0: per rig (pet4 1 for speed, mri2 2), else 1..4
   double vignetting = 0;
   double skin_detail = 0.12;
   SensorModel sensor;
@@ -79,6 +80,9 @@ class Simulator {
   int64_t frame_time_ns(int frame) const;
   // Head pose (ground truth) at a time in seconds from frame 0, events included.
   Eigen::Isometry3d head_pose(double t) const;
+  // Pose of the body (the scan's shoulders) in the head frame's reference convention: T_ref,
+  // moved only by leave-pair events (the whole subject shifts).
+  Eigen::Isometry3d body_pose(double t) const;
   // The frame's images; an empty Mat for a dropped camera image.
   std::vector<cv::Mat> render_frame(int frame, RenderScratch& scratch, int* subframes = nullptr) const;
   bool dropped(int frame, int cam) const;
@@ -94,6 +98,13 @@ class Simulator {
  private:
   Simulator() = default;
   std::array<float, 3> face_actions(double t) const;
+  // The leave-pair offsets at time t for a head whose motion pose is T (identity outside
+  // events): the whole subject shifts (body and head), the head also turns about its centre.
+  struct Offsets {
+    Eigen::Isometry3d body = Eigen::Isometry3d::Identity();
+    Eigen::Isometry3d head = Eigen::Isometry3d::Identity();
+  };
+  Offsets event_offsets(double t, const Eigen::Isometry3d& T) const;
   int subframes_for(double t) const;
   Result<void> resolve_leave_pair(SimEvent& e);
 
@@ -104,6 +115,9 @@ class Simulator {
   Motion motion_;
   std::vector<SimEvent> events_;
   std::vector<CameraView> views_;
+  // What is rendered per frame: the head, plus the body when it can move (leave-pair).
+  Mesh subject_;
+  std::vector<float> subject_weight_;  // 1 head, 0 body, neck in between
   double exposure_s_ = 0;
 };
 
@@ -111,8 +125,9 @@ struct SimSummary {
   int frames = 0;
   int images_written = 0;
   int images_dropped = 0;
-  double wall_s = 0;
-  double frame_sets_per_s = 0;
+  double wall_s = 0;            // everything, start-up included
+  double setup_s = 0;           // head model, scene, distortion maps, backgrounds
+  double frame_sets_per_s = 0;  // frames / (wall_s - setup_s): the rendering rate
   double mean_subframes = 0;
 };
 
