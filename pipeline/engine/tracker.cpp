@@ -12,8 +12,8 @@
 #include <thread>
 
 #include "pipeline/core/rigid.hpp"
+#include "pipeline/estimation/pose_gate.hpp"
 #include "pipeline/estimation/ransac.hpp"
-#include "pipeline/estimation/se3.hpp"
 
 namespace headtrack {
 namespace {
@@ -173,11 +173,11 @@ std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
   const History& b = history_.back();
   if (history_.size() < 2) return b.M;
   const History& a = history_[history_.size() - 2];
-  const double dt_ab = double(b.t_ns - a.t_ns), dt_bn = double(t_ns - b.t_ns);
-  if (dt_ab <= 0) return b.M;
-  // Constant velocity on SE(3): repeat the last relative motion, scaled to the time step.
-  const estimation::Vector6d xi = estimation::se3_log(b.M * a.M.inverse()) * (dt_bn / dt_ab);
-  return estimation::se3_exp(xi) * b.M;
+  // Constant velocity on SE(3), measured at the map's centre (estimation::predict caps it).
+  estimation::PredictorOptions o;
+  o.pivot_rig = b.M * map_centroid_ref_;
+  return estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9,
+                             double(t_ns) * 1e-9, o);
 }
 
 estimation::PoseSolverOptions Tracker::solver_options() const {
@@ -199,7 +199,6 @@ void Tracker::guided_match(const std::vector<FrameFeatures>& features, const Eig
   const float max_d2 = static_cast<float>(config_.database.max_descriptor_distance *
                                           config_.database.max_descriptor_distance);
   const float ratio2 = static_cast<float>(config_.database.ratio * config_.database.ratio);
-  const int dims = db_.dims();
   struct Claim {
     int landmark, feature;
   };
@@ -232,7 +231,6 @@ void Tracker::guided_match(const std::vector<FrameFeatures>& features, const Eig
           second = d;
         }
       });
-      (void)dims;
       if (arg < 0 || best > max_d2) continue;
       if (!(best < ratio2 * second)) continue;
       claims.push_back({static_cast<int>(li), arg});
@@ -331,7 +329,6 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
           static_cast<int>(t);
 
   std::vector<uint8_t> track_matched(tracks.size(), 0);
-  std::vector<int> landmark_seen_frame_count;  // not needed: stats are per correspondence
   std::vector<uint8_t> counted(db_.size(), 0);
   for (size_t k = 0; k < corr.size(); ++k) {
     const int li = corr[k].landmark_id;

@@ -88,6 +88,7 @@ int main(int argc, char** argv) {
     std::cerr << "headtrack-process: " << summary.error().message << "\n";
     return 1;
   }
+  for (const auto& w : summary->warnings) std::cerr << "headtrack-process: warning: " << w << "\n";
   std::cout << format_summary(*summary);
   return 0;
 }

@@ -54,12 +54,13 @@ LoadedSet load_set(const Dataset& d, const FrameSet& fs) {
 
 }  // namespace
 
-std::vector<FaceLandmark> face_landmarks_for(const Dataset& dataset, const EngineConfig& config) {
+Result<std::vector<FaceLandmark>> face_landmarks_for(const Dataset& dataset,
+                                                    const EngineConfig& config) {
   std::vector<FaceLandmark> out;
   if (!config.masks.face_landmarks.empty()) {
     auto pts = load_named_points_csv(config.masks.face_landmarks);
-    if (pts)
-      for (const auto& p : *pts) out.push_back({p.name, p.p_head});
+    if (!pts) return pts.error();
+    for (const auto& p : *pts) out.push_back({p.name, p.p_head});
     return out;
   }
   if (dataset.face_landmarks_head.empty() || dataset.groundtruth.empty()) return out;
@@ -70,12 +71,12 @@ std::vector<FaceLandmark> face_landmarks_for(const Dataset& dataset, const Engin
 
 Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& config,
                                    const OfflineOptions& options) {
-  if (config.masks.facial && !config.masks.face_landmarks.empty()) {
-    auto pts = load_named_points_csv(config.masks.face_landmarks);
-    if (!pts) return pts.error();
-  }
   Tracker tracker(dataset.rig(), config);
-  if (config.masks.facial) tracker.set_face_landmarks(face_landmarks_for(dataset, config));
+  if (config.masks.facial) {
+    auto face = face_landmarks_for(dataset, config);
+    if (!face) return face.error();
+    tracker.set_face_landmarks(std::move(*face));
+  }
   if (!options.db_in.empty()) {
     if (auto r = tracker.load_database(options.db_in); !r) return r.error();
   }
@@ -94,7 +95,6 @@ Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& c
                                        std::to_string(dataset.frame_sets.size()) + ")");
   const size_t total = last - first;
   std::vector<double> t_load, t_detect, t_cross, t_db, t_pose, t_map, t_total;
-  std::vector<std::string> image_errors;
   double sum_lm = 0, sum_in = 0, sum_rms = 0, sum_feat = 0;
 
   const auto wall0 = Clock::now();
@@ -106,7 +106,7 @@ Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& c
     if (i + 1 < last)
       next = std::async(std::launch::async, load_set, std::cref(dataset),
                         std::cref(dataset.frame_sets[i + 1]));
-    if (!cur.error.empty()) image_errors.push_back(cur.error);
+    if (!cur.error.empty()) s.warnings.push_back(cur.error);
     const auto t0 = Clock::now();
     FrameResult r = tracker.process(static_cast<int64_t>(i), dataset.frame_sets[i].t_ns, cur.images);
     const double frame_ms = std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
@@ -156,7 +156,6 @@ Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& c
   if (!options.db_out.empty()) {
     if (auto r = tracker.save_database(options.db_out); !r) return r.error();
   }
-  (void)image_errors;
   return s;
 }
 

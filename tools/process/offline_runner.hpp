@@ -37,6 +37,7 @@ struct OfflineSummary {
   double frames_per_s = 0;
   StageSummary load, detect, cross_view, db_match, pose, map, total;
   std::vector<FrameResult> results;
+  std::vector<std::string> warnings;  // unreadable images (that view was treated as dropped)
 
   double tracked_fraction() const {
     return frames ? double(ok + suspect) / double(frames) : 0.0;
@@ -46,7 +47,8 @@ struct OfflineSummary {
 // Face landmarks for the facial mask: the config's file, else the dataset's head model mapped
 // into the rig frame with the first ground-truth pose (the simulated equivalent of a technician
 // marking them in the first frame, Kyme 2018 §2.3.1.2).
-std::vector<FaceLandmark> face_landmarks_for(const Dataset& dataset, const EngineConfig& config);
+Result<std::vector<FaceLandmark>> face_landmarks_for(const Dataset& dataset,
+                                                    const EngineConfig& config);
 
 Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& config,
                                    const OfflineOptions& options);
