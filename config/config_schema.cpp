@@ -61,6 +61,11 @@ void ConfigSchema::add(const std::string& key, std::vector<double>* value, doubl
                       std::move(doc)});
 }
 
+void ConfigSchema::add(const std::string& key, std::vector<std::string>* value, size_t size_min,
+                       size_t size_max, std::string doc) {
+  entries_.push_back({key, value, 0, 0, size_min, size_max, {}, {}, std::move(doc)});
+}
+
 const ConfigSchema::Entry* ConfigSchema::find(const std::string& key) const {
   for (const auto& e : entries_)
     if (e.key == key) return &e;
@@ -129,6 +134,18 @@ Result<void> ConfigSchema::assign(const Entry& e, const void* node_ptr, const st
       out.push_back(*v);
     }
     **l = std::move(out);
+  } else if (auto* sl = std::get_if<std::vector<std::string>*>(&e.target)) {
+    if (!n.IsSequence()) return make_error(where + ": " + key + ": expected a list [\"a\", ...]");
+    if (n.size() < e.size_min || n.size() > e.size_max)
+      return make_error(where + ": " + key + ": expected " + std::to_string(e.size_min) + " to " +
+                        std::to_string(e.size_max) + " entries, got " + std::to_string(n.size()));
+    std::vector<std::string> out;
+    for (size_t k = 0; k < n.size(); ++k) {
+      if (!n[k].IsScalar())
+        return make_error(where + ": " + key + "[" + std::to_string(k) + "]: expected a string");
+      out.push_back(n[k].Scalar());
+    }
+    **sl = std::move(out);
   }
   return {};
 }
@@ -191,11 +208,19 @@ Result<void> ConfigSchema::apply_override(const std::string& assignment) {
 }
 
 namespace {
-std::string value_text(const std::variant<double*, int*, bool*, std::string*, std::vector<double>*>& t) {
+std::string in_quotes(const std::string& s) { return "\"" + s + "\""; }
+
+std::string value_text(const std::variant<double*, int*, bool*, std::string*, std::vector<double>*,
+                                          std::vector<std::string>*>& t) {
   if (auto* d = std::get_if<double*>(&t)) return format_double(**d);
   if (auto* i = std::get_if<int*>(&t)) return std::to_string(**i);
   if (auto* b = std::get_if<bool*>(&t)) return **b ? "true" : "false";
-  if (auto* s = std::get_if<std::string*>(&t)) return (*s)->empty() ? "\"\"" : "\"" + **s + "\"";
+  if (auto* s = std::get_if<std::string*>(&t)) return in_quotes(**s);
+  if (auto* sl = std::get_if<std::vector<std::string>*>(&t)) {
+    std::string out = "[";
+    for (size_t k = 0; k < (*sl)->size(); ++k) out += (k ? ", " : "") + in_quotes((**sl)[k]);
+    return out + "]";
+  }
   const auto& l = *std::get<std::vector<double>*>(t);
   std::string out = "[";
   for (size_t k = 0; k < l.size(); ++k) out += (k ? ", " : "") + format_double(l[k]);

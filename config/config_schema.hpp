@@ -25,6 +25,9 @@ class ConfigSchema {
   // A list of numbers, each in [min, max]; size_min/size_max bound the length.
   void add(const std::string& key, std::vector<double>* value, double min, double max,
            size_t size_min, size_t size_max, std::string unit, std::string doc);
+  // A list of strings (e.g. UDP destinations); size_min/size_max bound the length.
+  void add(const std::string& key, std::vector<std::string>* value, size_t size_min,
+           size_t size_max, std::string doc);
 
   // Parses a YAML file; every leaf must be a known key ("section.key").
   Result<void> load_file(const std::filesystem::path& file);
@@ -40,7 +43,8 @@ class ConfigSchema {
   bool has(const std::string& key) const;
 
  private:
-  using Target = std::variant<double*, int*, bool*, std::string*, std::vector<double>*>;
+  using Target = std::variant<double*, int*, bool*, std::string*, std::vector<double>*,
+                              std::vector<std::string>*>;
   struct Entry {
     std::string key;
     Target target;

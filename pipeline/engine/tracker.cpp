@@ -46,19 +46,6 @@ std::optional<Eigen::Vector3d> convergence_point(const Rig& rig) {
 
 }  // namespace
 
-std::string describe_flags(uint32_t flags) {
-  static const std::pair<uint32_t, const char*> names[] = {
-      {kFlagInsufficientPoints, "insufficient_points"}, {kFlagIllConditioned, "ill_conditioned"},
-      {kFlagHighVelocity, "high_velocity"}, {kFlagNonRigidSuspected, "non_rigid_suspected"},
-      {kFlagJumpRejected, "jump_rejected"}, {kFlagRelocalized, "relocalized"},
-      {kFlagReferenceSet, "reference_set"}, {kFlagHighResidual, "high_residual"},
-      {kFlagNoPrediction, "no_prediction"}};
-  std::string out;
-  for (const auto& [bit, name] : names)
-    if (flags & bit) out += (out.empty() ? "" : "|") + std::string(name);
-  return out;
-}
-
 Tracker::Tracker(Rig rig, EngineConfig config)
     : rig_(std::move(rig)),
       config_(std::move(config)),

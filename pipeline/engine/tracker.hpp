@@ -13,6 +13,7 @@
 
 #include "io/pose_csv.hpp"
 #include "pipeline/core/camera.hpp"
+#include "pipeline/core/pose_flags.hpp"
 #include "pipeline/engine/config.hpp"
 #include "pipeline/engine/cross_view.hpp"
 #include "pipeline/engine/features.hpp"
@@ -20,20 +21,6 @@
 #include "pipeline/estimation/pose_solver.hpp"
 
 namespace headtrack {
-
-// Quality flags of a pose (bit positions are part of the output protocols).
-enum PoseFlag : uint32_t {
-  kFlagInsufficientPoints = 1u << 0,
-  kFlagIllConditioned = 1u << 1,
-  kFlagHighVelocity = 1u << 2,
-  kFlagNonRigidSuspected = 1u << 3,
-  kFlagJumpRejected = 1u << 4,
-  kFlagRelocalized = 1u << 5,
-  kFlagReferenceSet = 1u << 6,   // this frame initialised the map and defined the reference
-  kFlagHighResidual = 1u << 7,
-  kFlagNoPrediction = 1u << 8,
-};
-std::string describe_flags(uint32_t flags);
 
 struct StageTimes {
   double detect_ms = 0, cross_view_ms = 0, db_match_ms = 0, pose_ms = 0, map_ms = 0;

@@ -1,0 +1,4 @@
+# Scanner outputs: the published-pose seam, configuration, factory.
+headtrack_library(headtrack_outputs
+  SOURCES outputs_config.cpp
+  DEPS headtrack_io headtrack_config)
