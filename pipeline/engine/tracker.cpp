@@ -104,6 +104,7 @@ void Tracker::set_mask_image(int camera, cv::Mat mask) {
 }
 
 cv::Mat Tracker::mask_for(int camera) const {
+  std::lock_guard lock(masks_mutex_);
   const cv::Mat& s = static_masks_[size_t(camera)];
   const cv::Mat& f = facial_masks_[size_t(camera)];
   if (f.empty()) return s;
@@ -118,6 +119,7 @@ void Tracker::update_facial_masks(const Eigen::Isometry3d& M) {
     for (const auto& l : face_landmarks_)
       if (auto px = cam.project_rig(M * l.X_ref)) pts.emplace_back(int(px->x()), int(px->y()));
     if (pts.size() < 3) {
+      std::lock_guard lock(masks_mutex_);
       facial_masks_[c] = cv::Mat();  // face not in this view: do not restrict
       continue;
     }
@@ -128,6 +130,7 @@ void Tracker::update_facial_masks(const Eigen::Isometry3d& M) {
     const int r = static_cast<int>(config_.masks.facial_margin_px);
     if (r > 0)
       cv::dilate(m, m, cv::getStructuringElement(cv::MORPH_ELLIPSE, cv::Size(2 * r + 1, 2 * r + 1)));
+    std::lock_guard lock(masks_mutex_);
     facial_masks_[c] = m;
   }
 }
@@ -142,15 +145,22 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
   auto db = LandmarkDatabase::load(file);
   if (!db) return db.error();
+  std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& l : db_.landmarks()) sum += l.X_ref;
   if (db_.size() > 0) map_centroid_ref_ = sum / double(db_.size());
-  reset_tracking();
+  reset_tracking_locked();
+  ++reference_id_;
   return {};
 }
 
 void Tracker::reset_tracking() {
+  std::lock_guard lock(db_mutex_);
+  reset_tracking_locked();
+}
+
+void Tracker::reset_tracking_locked() {
   history_.clear();
   last_good_frame_ = -1;
 }
@@ -300,12 +310,13 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   result.record.inliers = static_cast<int>(keep.size());
 }
 
-void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
-                         const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
-                         const std::vector<estimation::Correspondence>& corr,
-                         const std::vector<std::array<int, 2>>& corr_feature,
-                         const estimation::PoseSolution& sol, FrameResult& result) {
+int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                        const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                        const std::vector<estimation::Correspondence>& corr,
+                        const std::vector<std::array<int, 2>>& corr_feature,
+                        const std::vector<std::uint8_t>& inliers) {
   const auto& dbc = config_.database;
+  int added = 0;
   const Eigen::Isometry3d M_inv = M.inverse();
   // Which track each (camera, feature) belongs to.
   std::vector<std::vector<int>> track_of(features.size());
@@ -343,7 +354,7 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
         }
       }
     }
-    if (!sol.inliers[k]) continue;
+    if (!inliers[k]) continue;
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
       ++l.inliers;
@@ -404,7 +415,7 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
       }
       if (near) continue;
       db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame));
-      ++result.new_landmarks;
+      ++added;
     }
   }
 
@@ -423,34 +434,82 @@ void Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& featur
     for (size_t k = 0; k < excess; ++k) db_.remove(score[k].second);
   }
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
+  return added;
 }
 
 FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features) {
   FrameResult result;
-  result.record.frame = frame;
-  result.record.t_ns = t_ns;
-  result.record.status = PoseStatus::lost;
-  for (const auto& f : features) result.features += static_cast<int>(f.size());
-
-  auto t0 = Clock::now();
   std::vector<Track> tracks;
+  match_views(features, tracks, result);
+  MapUpdateJob job;
+  estimate_pose(frame, t_ns, features, tracks, result, job);
+  if (job.pending) {
+    const auto t0 = Clock::now();
+    result.new_landmarks += apply_map_update(job);
+    result.times.map_ms += ms_since(t0);
+    result.database_size = static_cast<int>(database_size());
+  }
+  return result;
+}
+
+void Tracker::match_views(const std::vector<FrameFeatures>& features, std::vector<Track>& tracks,
+                          FrameResult& result) const {
+  const auto t0 = Clock::now();
   CrossViewStats cv_stats;
   cross_view_.match(features, tracks, cv_stats);
   result.tracks = static_cast<int>(tracks.size());
   result.times.cross_view_ms = ms_since(t0);
+}
 
+int Tracker::apply_map_update(MapUpdateJob& job) {
+  if (!job.pending) return 0;
+  job.pending = false;
+  std::lock_guard lock(db_mutex_);
+  if (job.reference_id != reference_id_.load() || reset_requested_.load()) return 0;
+  return update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature,
+                    job.inliers);
+}
+
+size_t Tracker::database_size() const {
+  std::lock_guard lock(db_mutex_);
+  return db_.alive_count();
+}
+
+Result<void> Tracker::save_database(const std::filesystem::path& file) const {
+  std::lock_guard lock(db_mutex_);
+  return db_.save(file);
+}
+
+void Tracker::reset_reference() { reset_requested_ = true; }
+
+void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
+                            std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job) {
+  job.pending = false;
+  result.record.frame = frame;
+  result.record.t_ns = t_ns;
+  result.record.status = PoseStatus::lost;
+  result.features = 0;
+  for (const auto& f : features) result.features += static_cast<int>(f.size());
+  std::unique_lock lock(db_mutex_);
+  if (reset_requested_.exchange(false)) {
+    db_ = LandmarkDatabase(db_.dims());
+    reset_tracking_locked();
+    last_M_ = Eigen::Isometry3d::Identity();
+  }
+  auto t0 = Clock::now();
   if (db_.alive_count() == 0) {
     t0 = Clock::now();
     initialise_map(frame, features, tracks, result);
     result.times.map_ms = ms_since(t0);
     if (result.record.status == PoseStatus::ok) {
+      ++reference_id_;
       last_M_ = Eigen::Isometry3d::Identity();
       history_ = {{t_ns, last_M_}};
       last_good_frame_ = frame;
       update_facial_masks(last_M_);
     }
     result.database_size = static_cast<int>(db_.alive_count());
-    return result;
+    return;
   }
 
   // Frame <-> database matching, guided by the predicted pose.
@@ -513,7 +572,7 @@ FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeature
   if (!solved) {
     if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
       result.flags |= kFlagInsufficientPoints;
-    return result;
+    return;
   }
 
   // Pose-jump gate (ancestor: 10 deg / 20 mm per frame), on the displacement of the map's centre
@@ -524,7 +583,7 @@ FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeature
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
     if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
       result.flags |= kFlagJumpRejected;
-      return result;  // lost: a stale pose is never repeated as valid
+      return;  // lost: a stale pose is never repeated as valid
     }
     if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
         move_mm > 0.5 * config_.pose.jump_max_mm * gap)
@@ -555,13 +614,21 @@ FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeature
   if (history_.size() > 2) history_.erase(history_.begin());
 
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
-  // neither add nor move landmarks.
-  t0 = Clock::now();
-  if (!suspect) update_map(frame, features, tracks, sol.M, corr, corr_feature, sol, result);
-  result.times.map_ms = ms_since(t0);
+  // neither add nor move landmarks. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
+  lock.unlock();
+  if (!suspect) {
+    job.pending = true;
+    job.reference_id = reference_id_.load();
+    job.frame = frame;
+    job.M = sol.M;
+    job.features = std::move(features);
+    job.tracks = std::move(tracks);
+    job.corr = std::move(corr);
+    job.corr_feature = std::move(corr_feature);
+    job.inliers = std::move(sol.inliers);
+  }
   update_facial_masks(sol.M);
-  return result;
 }
 
 FrameResult Tracker::process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images) {

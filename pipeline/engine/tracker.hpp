@@ -5,8 +5,10 @@
 
 #include <Eigen/Geometry>
 #include <array>
+#include <atomic>
 #include <cstdint>
 #include <memory>
+#include <mutex>
 #include <optional>
 #include <string>
 #include <vector>
@@ -38,6 +40,20 @@ struct FrameResult {
   StageTimes times;
 };
 
+// Everything the map update of one frame needs (Kyme 2018 fig. 1, "new landmarks"), owned so it
+// can run on its own thread after the pose was published.
+struct MapUpdateJob {
+  bool pending = false;
+  uint32_t reference_id = 0;  // a job from before a reference reset is discarded
+  int64_t frame = 0;
+  std::vector<FrameFeatures> features;
+  std::vector<Track> tracks;
+  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  std::vector<estimation::Correspondence> corr;
+  std::vector<std::array<int, 2>> corr_feature;
+  std::vector<std::uint8_t> inliers;  // per correspondence
+};
+
 struct FaceLandmark {
   std::string name;
   Eigen::Vector3d X_ref;  // rig frame at the reference pose
@@ -54,19 +70,39 @@ class Tracker {
   // Stage 1, thread-safe across cameras (one detector per camera): image -> features. An empty
   // image (dropped frame) gives no features.
   void detect(int camera, const cv::Mat& image, FrameFeatures& out);
-  // Stage 2: features of all cameras -> pose, and the map update.
+  // Stage 2: features of all cameras -> pose, and the map update, in one call.
   FrameResult track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features);
+
+  // The same split for a staged pipeline (daemon): match_views() (cross-view matching and
+  // triangulation, no database access) -> estimate_pose() (database matching and Gauss-Newton;
+  // fills `job` when the frame should update the map; may move `features`/`tracks` into it) ->
+  // apply_map_update() on another thread. The database is guarded by one mutex: estimate_pose()
+  // holds it while it reads, apply_map_update() while it writes, so the pose always sees the map
+  // between two whole updates. Each stage function must be called from one thread at a time.
+  void match_views(const std::vector<FrameFeatures>& features, std::vector<Track>& tracks,
+                   FrameResult& result) const;
+  void estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
+                     std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job);
+  // Returns the number of landmarks added.
+  int apply_map_update(MapUpdateJob& job);
   // Both stages, detection of the cameras in parallel.
   FrameResult process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images);
 
   // Detection mask for a camera at the latest pose (strip, mask image, facial mask).
   cv::Mat mask_for(int camera) const;
 
+  // Direct access for single-threaded use (offline runner, tests).
   LandmarkDatabase& database() { return db_; }
-  Result<void> save_database(const std::filesystem::path& file) const { return db_.save(file); }
-  Result<void> load_database(const std::filesystem::path& file);
+  size_t database_size() const;  // thread-safe
+  Result<void> save_database(const std::filesystem::path& file) const;  // thread-safe
+  Result<void> load_database(const std::filesystem::path& file);        // thread-safe
   // Drops the pose history so the next frame relocalises; keeps the map.
   void reset_tracking();
+  // Forgets the map: the next good frame initialises a new one and defines a new reference pose.
+  // Thread-safe; takes effect at the next estimate_pose().
+  void reset_reference();
+  // Increments each time a map is initialised or loaded (a new reference pose); 0 before.
+  uint32_t reference_id() const { return reference_id_.load(); }
 
   const Rig& rig() const { return rig_; }
   const EngineConfig& config() const { return config_; }
@@ -84,14 +120,15 @@ class Tracker {
                     std::vector<std::array<int, 2>>& corr_feature) const;
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
+  void reset_tracking_locked();
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
   void initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
                       const std::vector<Track>& tracks, FrameResult& result);
-  void update_map(int64_t frame, const std::vector<FrameFeatures>& features,
-                  const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
-                  const std::vector<estimation::Correspondence>& corr,
-                  const std::vector<std::array<int, 2>>& corr_feature,
-                  const estimation::PoseSolution& solution, FrameResult& result);
+  int update_map(int64_t frame, const std::vector<FrameFeatures>& features,
+                 const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                 const std::vector<estimation::Correspondence>& corr,
+                 const std::vector<std::array<int, 2>>& corr_feature,
+                 const std::vector<std::uint8_t>& inliers);
   void update_facial_masks(const Eigen::Isometry3d& M);
   estimation::PoseSolverOptions solver_options() const;
 
@@ -102,8 +139,12 @@ class Tracker {
   std::vector<std::unique_ptr<FeatureDetector>> detectors_;
   std::vector<cv::Mat> static_masks_;  // strip + mask image per camera
   std::vector<cv::Mat> facial_masks_;  // empty when the facial mask is off
+  mutable std::mutex masks_mutex_;      // facial masks: written by the pose stage, read by detect
   std::vector<FaceLandmark> face_landmarks_;
+  mutable std::mutex db_mutex_;  // see estimate_pose()
   LandmarkDatabase db_;
+  std::atomic<bool> reset_requested_{false};
+  std::atomic<uint32_t> reference_id_{0};
   std::vector<History> history_;  // last good poses, newest last (at most 2)
   int64_t last_good_frame_ = -1;
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
