@@ -1,6 +1,6 @@
 # headtrack: markerless head-motion tracker for PET/SPECT/CT/MRI brain imaging.
 cmake_minimum_required(VERSION 3.25)
-project(headtrack VERSION 0.1.0 LANGUAGES CXX)
+project(headtrack VERSION 0.1.0 LANGUAGES C CXX)
 
 set(CMAKE_CXX_STANDARD 20)
 set(CMAKE_CXX_STANDARD_REQUIRED ON)

@@ -228,6 +228,12 @@ std::string value_text(const std::variant<double*, int*, bool*, std::string*, st
 }
 }  // namespace
 
+std::vector<std::pair<std::string, std::string>> ConfigSchema::values() const {
+  std::vector<std::pair<std::string, std::string>> out;
+  for (const auto& e : entries_) out.emplace_back(e.key, value_text(e.target));
+  return out;
+}
+
 std::string ConfigSchema::to_yaml() const {
   std::ostringstream out;
   std::string section;

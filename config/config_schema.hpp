@@ -4,6 +4,7 @@
 #include <filesystem>
 #include <functional>
 #include <string>
+#include <utility>
 #include <variant>
 #include <vector>
 
@@ -41,6 +42,8 @@ class ConfigSchema {
   std::string to_markdown() const;
 
   bool has(const std::string& key) const;
+  // Every key with its current value as YAML text, in registration order (for reload diffs).
+  std::vector<std::pair<std::string, std::string>> values() const;
 
  private:
   using Target = std::variant<double*, int*, bool*, std::string*, std::vector<double>*,

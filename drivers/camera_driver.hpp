@@ -24,10 +24,15 @@ struct CameraFrame {
   uint64_t trigger = 0;           // trigger/frame-set counter when known (replay: frame-set index)
   int64_t t_exposure_start_ns = 0;  // exposure start, mapped onto CLOCK_MONOTONIC
   int64_t exposure_ns = 0;          // exposure duration; mid-exposure = start + exposure / 2
-  int64_t t_dataset_ns = 0;         // replay: the dataset's timestamp; live: device timestamp
+  // The timestamp recordings and pose files use: replay = the dataset's timestamp; live
+  // cameras = mid-exposure on CLOCK_REALTIME (a device clock is not comparable across cameras).
+  int64_t t_dataset_ns = 0;
   int64_t t_arrival_monotonic_ns = 0;  // host CLOCK_MONOTONIC when the frame was complete
   int64_t t_arrival_realtime_ns = 0;   // host CLOCK_REALTIME at the same instant
-  cv::Mat image;  // 8-bit gray, the camera's resolution; empty when `error` is set
+  // 8-bit gray, the camera's resolution. Drivers write INTO this buffer (copyTo/imdecode with a
+  // destination of the same size), never assign a new Mat: the pool owns the allocation.
+  // Contents are undefined when `error` is set (the buffer stays attached to the frame).
+  cv::Mat image;
   std::string error;  // non-empty: this frame is unusable (corrupt image, incomplete buffer)
 };
 
@@ -55,6 +60,7 @@ struct DriverCounters {
   uint64_t dropped = 0;       // no buffer free, or the device reported a loss
   uint64_t errors = 0;        // unusable frames (corrupt, incomplete)
   uint64_t loops = 0;         // replay: times the dataset restarted
+  uint64_t late = 0;          // replay: frames emitted more than 1 ms after their deadline
 };
 
 class CameraDriver {

@@ -7,7 +7,7 @@ packages=(
   build-essential cmake ninja-build pkg-config git
   libeigen3-dev libopencv-dev libceres-dev libyaml-cpp-dev libspdlog-dev libcli11-dev
   libtinygltf-dev nlohmann-json3-dev libreaderwriterqueue-dev libboost-dev libsystemd-dev
-  libgtest-dev libgmock-dev libaravis-dev libgpiod-dev libnanoflann-dev
+  libgtest-dev libgmock-dev libaravis-dev libgpiod-dev libnanoflann-dev libopenigtlink-dev
 )
 
 missing=()

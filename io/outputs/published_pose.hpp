@@ -19,6 +19,7 @@ enum class PoseFrame : uint8_t { tracker = 0, scanner = 1 };
 struct PublishedPose {
   uint64_t sequence = 0;   // +1 per published pose from 0 at daemon start; gaps = lost datagrams
   int64_t frame_set = 0;   // id of the synchronised frame set (trigger count) it was computed from
+  int64_t t_frame_set_ns = 0;  // the set's device (replay: dataset) timestamp; recordings use it
   // Mid-exposure of the frame set, on both clocks (CLOCK_REALTIME for scanners, CLOCK_MONOTONIC
   // for latency), and when the pose was handed to the outputs.
   int64_t t_mid_exposure_realtime_ns = 0;

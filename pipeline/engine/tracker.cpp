@@ -53,28 +53,8 @@ Tracker::Tracker(Rig rig, EngineConfig config)
       cameras_(estimation::make_pinhole_cameras(rig_)) {
   const size_t n = rig_.cameras.size();
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
-  static_masks_.resize(n);
   facial_masks_.resize(n);
-  const auto& strip = config_.masks.strip_px;
-  for (size_t c = 0; c < n; ++c) {
-    const auto& cam = rig_.cameras[c];
-    cv::Mat m(cam.height, cam.width, CV_8U, cv::Scalar(255));
-    const size_t base = strip.size() >= 4 * n ? 4 * c : 0;
-    if (strip.size() >= base + 4) {
-      const int top = static_cast<int>(strip[base]), bottom = static_cast<int>(strip[base + 1]);
-      const int left = static_cast<int>(strip[base + 2]), right = static_cast<int>(strip[base + 3]);
-      if (top > 0) m.rowRange(0, std::min(top, cam.height)).setTo(0);
-      if (bottom > 0) m.rowRange(std::max(0, cam.height - bottom), cam.height).setTo(0);
-      if (left > 0) m.colRange(0, std::min(left, cam.width)).setTo(0);
-      if (right > 0) m.colRange(std::max(0, cam.width - right), cam.width).setTo(0);
-    }
-    if (!config_.masks.image_dir.empty()) {
-      const auto file = std::filesystem::path(config_.masks.image_dir) / (cam.name + ".png");
-      cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
-      if (img.size() == m.size()) m &= (img > 0);
-    }
-    static_masks_[c] = m;
-  }
+  static_masks_ = build_static_masks(config_.masks.strip_px, config_.masks.image_dir);
   volume_radius_m_ = config_.masks.volume_radius_m;
   if (config_.masks.volume == "auto") {
     volume_center_rig_ = convergence_point(rig_);
@@ -93,12 +73,45 @@ Tracker::Tracker(Rig rig, EngineConfig config)
                                          config_.masks.volume_center_m[2]);
 }
 
+std::vector<cv::Mat> Tracker::build_static_masks(const std::vector<double>& strip,
+                                                const std::string& image_dir) const {
+  const size_t n = rig_.cameras.size();
+  std::vector<cv::Mat> masks(n);
+  for (size_t c = 0; c < n; ++c) {
+    const auto& cam = rig_.cameras[c];
+    cv::Mat m(cam.height, cam.width, CV_8U, cv::Scalar(255));
+    const size_t base = strip.size() >= 4 * n ? 4 * c : 0;
+    if (strip.size() >= base + 4) {
+      const int top = static_cast<int>(strip[base]), bottom = static_cast<int>(strip[base + 1]);
+      const int left = static_cast<int>(strip[base + 2]), right = static_cast<int>(strip[base + 3]);
+      if (top > 0) m.rowRange(0, std::min(top, cam.height)).setTo(0);
+      if (bottom > 0) m.rowRange(std::max(0, cam.height - bottom), cam.height).setTo(0);
+      if (left > 0) m.colRange(0, std::min(left, cam.width)).setTo(0);
+      if (right > 0) m.colRange(std::max(0, cam.width - right), cam.width).setTo(0);
+    }
+    if (!image_dir.empty()) {
+      const auto file = std::filesystem::path(image_dir) / (cam.name + ".png");
+      cv::Mat img = cv::imread(file.string(), cv::IMREAD_GRAYSCALE);
+      if (img.size() == m.size()) m &= (img > 0);
+    }
+    masks[c] = m;
+  }
+  return masks;
+}
+
+void Tracker::update_static_masks(const std::vector<double>& strip_px, const std::string& image_dir) {
+  auto masks = build_static_masks(strip_px, image_dir);
+  std::lock_guard lock(masks_mutex_);
+  static_masks_ = std::move(masks);
+}
+
 void Tracker::set_face_landmarks(std::vector<FaceLandmark> landmarks) {
   face_landmarks_ = std::move(landmarks);
   if (config_.masks.facial) update_facial_masks(last_M_);
 }
 
 void Tracker::set_mask_image(int camera, cv::Mat mask) {
+  std::lock_guard lock(masks_mutex_);
   if (camera < 0 || camera >= static_cast<int>(static_masks_.size())) return;
   if (mask.size() == static_masks_[size_t(camera)].size()) static_masks_[size_t(camera)] &= (mask > 0);
 }

@@ -66,6 +66,8 @@ class Tracker {
   // Optional facial-mask landmarks (Kyme 2018 §2.3.1.2), in the rig frame at the reference.
   void set_face_landmarks(std::vector<FaceLandmark> landmarks);
   void set_mask_image(int camera, cv::Mat mask);
+  // Rebuilds the strip and mask-image masks from new settings (live reload); thread-safe.
+  void update_static_masks(const std::vector<double>& strip_px, const std::string& image_dir);
 
   // Stage 1, thread-safe across cameras (one detector per camera): image -> features. An empty
   // image (dropped frame) gives no features.
@@ -121,6 +123,8 @@ class Tracker {
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
   void reset_tracking_locked();
+  std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
+                                          const std::string& image_dir) const;
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
   void initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
                       const std::vector<Track>& tracks, FrameResult& result);
