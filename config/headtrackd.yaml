@@ -1,6 +1,7 @@
-# headtrack configuration: one schema for headtrack-process (offline) and headtrackd (live).
-# Every key with its default, unit and range; unknown keys and out-of-range values are errors.
-# Regenerate: build/bin/headtrack-process --print-config > config/headtrackd.yaml
+# headtrack configuration: one schema for headtrackd (live) and headtrack-process (offline).
+# Every key with its default, unit and range; unknown keys and out-of-range values are errors
+# naming the key (headtrackd exits with 78, EX_CONFIG). Override one key with --set section.key=value.
+# Regenerate: tools/gen-config.sh
 
 detector:
   # feature detector (SIFT, Lowe 2004) one of: sift
@@ -97,3 +98,139 @@ pose:
 engine:
   # worker threads for detection (0 = one per core) range [0, 64]
   threads: 0
+
+camera:
+  # camera back end: replay (a recorded dataset, replay.*), aravis (GigE/USB3 Vision), v4l2 one of: replay aravis v4l2
+  driver: "replay"
+
+replay:
+  # dataset folder to replay (camN/ or mav0/camN/, docs/datasets.md)
+  dataset: ""
+  # playback speed: 1 = real time, 4 = 4x faster; 0 = as fast as the pipeline takes frames (none dropped) [x] range [0, 1000]
+  speed: 1
+  # restart at replay.start_s after the last frame set (timestamps keep increasing)
+  loop: false
+  # start this far after the dataset's first frame set [s] range [0, 10000000]
+  start_s: 0
+  # exposure duration reported with each frame [us] range [0, 1000000]
+  exposure_us: 2000
+  # delay from exposure end to frame arrival, as a camera's readout and link [us] range [0, 1000000]
+  readout_us: 1000
+  # frame sets decoded ahead of emission [frame sets] range [1, 1024]
+  read_ahead: 8
+
+pipeline:
+  # frame sets in the pipeline at once (preallocated) range [2, 64]
+  frame_sets_in_flight: 6
+  # camera frame buffers per camera (preallocated) range [2, 256]
+  buffers_per_camera: 8
+  # skip queued frame sets when detection falls behind (counted); off = process every frame set
+  latest_frame_wins: true
+  # fault injection for tests: the pose stage stops advancing after this many frame sets (0 = off) range [0, 1073741824]
+  fault_stall_after_sets: 0
+  # publish a lost pose when no frame set arrived for this long [ms] range [10, 10000]
+  lost_heartbeat_ms: 250
+
+realtime:
+  # real-time scheduling of the I/O threads (needs LimitRTPRIO or CAP_SYS_NICE)
+  enabled: false
+  # SCHED_FIFO priority of the publish thread range [1, 99]
+  io_priority: 50
+  # CPUs of the I/O threads; empty = any range [0, 1023]
+  io_cpus: []
+  # CPUs of the compute threads; empty = any range [0, 1023]
+  compute_cpus: []
+  # mlockall so page faults never stall a real-time thread
+  lock_memory: true
+
+outputs:
+  # file with T_scanner_tracker (docs/protocol.md); empty = poses in the tracker frame
+  scanner_calibration: ""
+
+udp:
+  # send one native datagram per pose (docs/protocol.md)
+  enabled: true
+  # host:port unicast or multicast destinations
+  destinations: ["127.0.0.1:27500"]
+  # interface name or address for multicast; empty = default
+  multicast_interface: ""
+  # multicast time-to-live range [0, 255]
+  multicast_ttl: 1
+  # deliver multicast to receivers on this host
+  multicast_loop: true
+  # also send event datagrams (sync pulses, reference resets, camera errors)
+  events: true
+
+shm:
+  # publish poses into a POSIX shared-memory ring
+  enabled: true
+  # shared-memory object name (starts with /)
+  name: "/headtrack"
+  # ring size [poses] range [2, 1048576]
+  capacity: 1024
+
+igtl:
+  # OpenIGTLink v2 TRANSFORM server
+  enabled: false
+  # address to listen on
+  bind: "127.0.0.1"
+  # TCP port range [1, 65535]
+  port: 18944
+  # simultaneous clients range [1, 64]
+  max_clients: 8
+
+rtmoco:
+  # Stanford RTMOCO 60-byte packets to the scanner
+  enabled: false
+  # scanner host:port
+  destination: "127.0.0.1:4950"
+  # port for the scanner's 40-byte packets (0 = off) range [0, 65535]
+  listen_port: 0
+  # byte order of both packet types one of: little big
+  byte_order: "little"
+  # packet type field (0 OPTICAL) range [0, 3]
+  packet_type: 0
+
+pose_log:
+  # append every published pose to a rotating pose CSV log
+  enabled: false
+  # log file (relative = to the state directory)
+  path: "poses.csv"
+  # rotate when the file reaches this size [MiB] range [0.01, 1000000]
+  max_size_mb: 64
+  # rotate when the file is this old [s] range [1, 100000000]
+  max_age_s: 3600
+  # rotated files kept range [1, 1000]
+  max_files: 8
+
+recording:
+  # frame sets buffered for the writer; when full, frames are dropped from the recording (never from tracking) [frame sets] range [1, 1024]
+  queue_frame_sets: 16
+  # poses and events (each) buffered for the writer [records] range [16, 16384]
+  queue_records: 1024
+  # PNG compression level of recorded images (low = fast) range [0, 9]
+  png_compression: 1
+  # stop recording before it exceeds this size; 0 = no limit [MiB] range [0, 1000000000]
+  max_mb: 0
+  # stop recording when the file system has less free space [MiB] range [0, 1000000000]
+  min_free_mb: 1024
+
+daemon:
+  # control socket path (headtrackctl)
+  control_socket: "/run/headtrack/control.sock"
+  # state directory: databases, recordings, pose log
+  state_dir: "/var/lib/headtrack"
+  # landmark database loaded at start; empty = build a new map
+  database: ""
+  # exit when a replay without loop ends
+  exit_at_end_of_stream: true
+  # refresh of the systemd status line [s] range [0.1, 60]
+  status_interval_s: 1
+  # status line in the log every so often (0 = never) [s] range [0, 86400]
+  log_status_every_s: 10
+
+logging:
+  # log level one of: trace debug info warn error critical off
+  level: "info"
+  # auto = journald under systemd, else stderr one of: auto stderr journal
+  target: "auto"

@@ -38,6 +38,7 @@ class RecorderSink final : public RecordingSink {
     if (n) recorder_->add_frame_set(std::span<const RecorderImage>(images.data(), n));
   }
   void pose(const PublishedPose& p) override {
+    if (p.frame_set < 0) return;  // a lost heartbeat: no frame set to go with it
     PoseRecord r;
     r.frame = p.frame_set;
     r.t_ns = p.t_frame_set_ns;
@@ -154,9 +155,18 @@ void Daemon::shutdown() {
   watchdog_.reset();
   if (pipeline_) {
     const auto& c = pipeline_->counters();
-    log_->info("stopped: {} frame sets in, {} poses out ({} ok, {} suspect, {} lost), {} skipped behind",
-               c.sets_in.load(), c.poses_out.load(), c.ok.load(), c.suspect.load(), c.lost.load(),
-               c.dropped_behind.load());
+    const auto& t = pipeline_->timings();
+    const double run_s = std::chrono::duration<double>(Clock::now() - started_).count();
+    log_->info("stopped after {:.1f} s: {} frame sets in, {} poses out ({} ok, {} suspect, {} lost, {} heartbeats), "
+               "{} skipped behind, {} dropped without a slot",
+               run_s, c.sets_in.load(), c.poses_out.load(), c.ok.load(), c.suspect.load(),
+               c.lost.load(), c.heartbeats.load(), c.dropped_behind.load(), c.dropped_no_slot.load());
+    log_->info("tracked-frame rate {:.2f}/s; latency mid-exposure -> published p50 {:.1f} ms, p99 {:.1f} ms, max {:.1f} ms; "
+               "stage p50 [ms] detect {:.1f}, match {:.1f}, pose {:.1f}, publish {:.3f}, map {:.1f}",
+               double(t.latency.count()) / std::max(1e-9, run_s), t.latency.quantile_ms(0.5),
+               t.latency.quantile_ms(0.99), t.latency.max_ms(), t.detect.quantile_ms(0.5),
+               t.match.quantile_ms(0.5), t.pose.quantile_ms(0.5), t.publish.quantile_ms(0.5),
+               t.map.quantile_ms(0.5));
   }
 }
 

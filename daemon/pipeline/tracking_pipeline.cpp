@@ -265,6 +265,7 @@ void TrackingPipeline::close_slot_locked(Slot* slot) {
   slot->t_mid_monotonic_ns = n ? static_cast<int64_t>(mid / n) : now_monotonic_ns();
   slot->t_mid_realtime_ns = slot->t_mid_monotonic_ns + (n ? static_cast<int64_t>(real_offset / n) : 0);
   slot->t_complete_monotonic_ns = now_monotonic_ns();
+  last_set_monotonic_ns_.store(slot->t_complete_monotonic_ns, std::memory_order_relaxed);
   slot->end_of_stream = false;
   ++counters_.sets_in;
   if (slot->present < static_cast<int>(cameras_)) ++counters_.sets_incomplete;
@@ -566,8 +567,13 @@ void TrackingPipeline::publish_loop() {
         std::lock_guard lock(acquire_mutex_);
         return eos_pushed_;
       }();
-      if (!eos_seen && now_monotonic_ns() - last_pose_monotonic_ns_ >=
-                           std::chrono::duration_cast<std::chrono::nanoseconds>(heartbeat).count())
+      // Only when the cameras are silent and nothing is in flight: a slow pipeline still has
+      // poses coming (and a stalled one is the watchdog's business).
+      const int64_t now = now_monotonic_ns();
+      const int64_t quiet_since = std::max(last_pose_monotonic_ns_, last_set_monotonic_ns_.load());
+      const bool idle = free_slot_count_.load() == static_cast<int>(slots_.size());
+      if (!eos_seen && idle &&
+          now - quiet_since >= std::chrono::duration_cast<std::chrono::nanoseconds>(heartbeat).count())
         publish_heartbeat(outputs.get());
       else
         drain_events(outputs.get());

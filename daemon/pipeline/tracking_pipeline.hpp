@@ -203,6 +203,7 @@ class TrackingPipeline final : public FrameSink {
   bool was_tracking_ = false;
   uint32_t last_reference_id_ = 0;
   int64_t last_pose_monotonic_ns_ = 0;
+  std::atomic<int64_t> last_set_monotonic_ns_{0};  // when the newest frame set was assembled
 
   mutable std::mutex last_pose_mutex_;
   PublishedPose last_pose_;

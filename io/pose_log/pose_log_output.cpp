@@ -62,6 +62,9 @@ PoseLogOutput::~PoseLogOutput() {
 }
 
 void PoseLogOutput::publish(const PublishedPose& pose) {
+  // Lost heartbeats (no frame set behind them, frame_set -1) would break the pose CSV's
+  // increasing frame order; the log holds one row per frame set.
+  if (pose.frame_set < 0) return;
   // try_enqueue never allocates or waits: a disk that falls behind loses rows, not frames.
   if (!queue_.try_enqueue(Item{to_pose_record(pose), false}))
     dropped_.fetch_add(1, std::memory_order_relaxed);

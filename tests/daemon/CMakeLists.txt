@@ -4,3 +4,8 @@ headtrack_test(test_daemon
   DEPS headtrack_udp headtrack_eval headtrack_io nlohmann_json::nlohmann_json
   TIMEOUT 300 LABELS "daemon;integration")
 add_dependencies(test_daemon headtrackd headtrackctl headtrack-sim)
+
+# The shipped config/headtrackd.yaml and config/README.md are generated from the schema.
+add_test(NAME shipped_config_matches_schema
+         COMMAND ${PROJECT_SOURCE_DIR}/tools/gen-config.sh --check ${PROJECT_BINARY_DIR}/bin)
+set_tests_properties(shipped_config_matches_schema PROPERTIES LABELS daemon)

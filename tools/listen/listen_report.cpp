@@ -76,7 +76,9 @@ void ListenStats::add(const ReceivedPose& r) {
       last_sequence_ = s;
     }
   }
-  if (latencies_ns_.size() < kMaxLatencySamples) latencies_ns_.push_back(latency_ns(r));
+  // Lost heartbeats (frame_set -1) carry no exposure, so no latency.
+  if (latencies_ns_.size() < kMaxLatencySamples && r.pose.frame_set >= 0)
+    latencies_ns_.push_back(latency_ns(r));
 }
 
 double ListenStats::rate_hz() const {

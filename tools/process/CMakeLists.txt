@@ -4,4 +4,4 @@ headtrack_library(headtrack_process_lib
   DEPS headtrack_engine headtrack_io headtrack_config)
 headtrack_executable(headtrack-process
   SOURCES main.cpp
-  DEPS headtrack_process_lib CLI11::CLI11)
+  DEPS headtrack_process_lib headtrack_daemon_config CLI11::CLI11)

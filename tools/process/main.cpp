@@ -4,7 +4,7 @@
 #include <iostream>
 #include <unistd.h>
 
-#include "config/config_schema.hpp"
+#include "daemon/app/headtrack_config.hpp"
 #include "io/dataset.hpp"
 #include "tools/process/offline_runner.hpp"
 
@@ -29,25 +29,18 @@ int main(int argc, char** argv) {
   app.add_flag("--print-poses", print_poses, "print every pose as it is computed (pose CSV rows)");
   CLI11_PARSE(app, argc, argv);
 
-  EngineConfig config;
-  ConfigSchema schema;
-  config.register_into(schema);
-  if (!config_file.empty()) {
-    if (auto r = schema.load_file(config_file); !r) {
-      std::cerr << "headtrack-process: " << r.error().message << "\n";
-      return 78;  // EX_CONFIG
-    }
-  }
-  for (const auto& o : overrides) {
-    if (auto r = schema.apply_override(o); !r) {
-      std::cerr << "headtrack-process: " << r.error().message << "\n";
-      return 78;
-    }
+  // The daemon's schema: one configuration file serves both (only the engine sections matter
+  // here; the others are validated and ignored).
+  auto loaded = load_config(config_file, overrides);
+  if (!loaded) {
+    std::cerr << "headtrack-process: " << loaded.error().message << "\n";
+    return 78;  // EX_CONFIG
   }
   if (print_config || markdown) {
-    std::cout << (markdown ? schema.to_markdown() : schema.to_yaml());
+    std::cout << (markdown ? loaded->schema->to_markdown() : loaded->schema->to_yaml());
     return 0;
   }
+  const EngineConfig config = loaded->config->engine;
   if (dataset_dir.empty()) {
     std::cerr << "headtrack-process: --dataset is required\n" << app.help();
     return 64;
