@@ -121,7 +121,7 @@ replay:
 
 pipeline:
   # frame sets in the pipeline at once (preallocated) range [2, 64]
-  frame_sets_in_flight: 6
+  frame_sets_in_flight: 12
   # camera frame buffers per camera (preallocated) range [2, 256]
   buffers_per_camera: 8
   # skip queued frame sets when detection falls behind (counted); off = process every frame set

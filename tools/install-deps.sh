@@ -10,6 +10,9 @@ packages=(
   libgtest-dev libgmock-dev libaravis-dev libgpiod-dev libnanoflann-dev libopenigtlink-dev
 )
 
+# --fuzz: also the clang toolchain for the libFuzzer targets (tests/fuzz/run.sh).
+if [ "${1:-}" = "--fuzz" ]; then packages+=(clang libclang-rt-14-dev); fi
+
 missing=()
 for p in "${packages[@]}"; do
   if ! dpkg-query -W -f='${Status}' "$p" 2>/dev/null | grep -q "install ok installed"; then

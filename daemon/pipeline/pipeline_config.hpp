@@ -9,7 +9,7 @@
 namespace headtrack {
 
 struct PipelineConfig {
-  int frame_sets_in_flight = 6;  // frame sets between acquisition and the end of the map update
+  int frame_sets_in_flight = 12;  // frame sets between acquisition and the end of the map update
   int buffers_per_camera = 8;    // camera frame buffers in the pool (>= frame_sets_in_flight)
   // Real-time policy: when detection falls behind, queued frame sets are skipped so the newest is
   // processed next (counted). Off: every frame set is processed and the driver is slowed down

@@ -53,6 +53,11 @@ endfunction()
 headtrack_fuzz(fuzz_udp_pose SOURCES fuzz_udp_pose.cpp DEPS headtrack_udp)
 headtrack_fuzz(fuzz_udp_event SOURCES fuzz_udp_event.cpp DEPS headtrack_udp)
 headtrack_fuzz(fuzz_rtmoco SOURCES fuzz_rtmoco.cpp DEPS headtrack_rtmoco)
+headtrack_fuzz(fuzz_igtl_reader SOURCES fuzz_igtl_reader.cpp DEPS headtrack_igtl)
+headtrack_fuzz(fuzz_shm_header SOURCES fuzz_shm_header.cpp DEPS headtrack_shm)
+headtrack_fuzz(fuzz_control_command SOURCES fuzz_control_command.cpp DEPS headtrack_control)
+headtrack_fuzz(fuzz_config SOURCES fuzz_config.cpp DEPS headtrack_config)
+headtrack_fuzz(fuzz_dataset_files SOURCES fuzz_dataset_files.cpp DEPS headtrack_io)
 
 # Seed corpus writer (a plain program, no fuzzer runtime).
 add_executable(fuzz_make_seeds make_seeds.cpp)

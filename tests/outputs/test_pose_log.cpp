@@ -10,6 +10,15 @@
 #include "tests/common/test_data.hpp"
 #include "tests/outputs/sample_pose.hpp"
 
+namespace {
+// A sample pose the log keeps: poses without a frame set (lost heartbeats, -1) are skipped.
+headtrack::PublishedPose log_pose(uint64_t seq = 0) {
+  auto p = headtrack::test::sample_pose(seq);
+  p.frame_set = static_cast<int64_t>(seq);
+  return p;
+}
+}  // namespace
+
 namespace headtrack {
 namespace {
 
@@ -91,9 +100,9 @@ TEST(PoseLog, RotatesByAge) {
   {
     auto out = make_pose_log_output(config("poses.csv", 64, 0.2, 5), dir);
     ASSERT_TRUE(out) << out.error().message;
-    (*out)->publish(test::sample_pose(0));
+    (*out)->publish(log_pose(0));
     std::this_thread::sleep_for(std::chrono::milliseconds(350));
-    PublishedPose later = test::sample_pose(1);
+    PublishedPose later = log_pose(1);
     later.t_frame_set_ns += 350'000'000;
     (*out)->publish(later);  // file now older than 0.2 s: rotate first
   }
@@ -110,7 +119,7 @@ TEST(PoseLog, ExistingLogIsRotatedAtStart) {
   for (int run = 0; run < 2; ++run) {
     auto out = make_pose_log_output(config((dir / "poses.csv").string()), "/nonexistent");
     ASSERT_TRUE(out) << out.error().message;  // absolute path: state_dir not used
-    (*out)->publish(test::sample_pose());
+    (*out)->publish(log_pose());
   }
   EXPECT_TRUE(fs::exists(dir / "poses.csv.1"));
   EXPECT_EQ(load_pose_csv(dir / "poses.csv")->size(), 1u);
@@ -134,10 +143,10 @@ TEST(PoseLog, NonFinitePoseIsCountedNotWritten) {
   {
     auto out = make_pose_log_output(config("poses.csv"), dir);
     ASSERT_TRUE(out);
-    PublishedPose p = test::sample_pose();
+    PublishedPose p = log_pose();
     p.t_mm.x() = std::numeric_limits<double>::quiet_NaN();
     (*out)->publish(p);
-    (*out)->publish(test::sample_pose());
+    (*out)->publish(log_pose());
     const auto until = std::chrono::steady_clock::now() + std::chrono::seconds(2);
     while ((*out)->counters().sent + (*out)->counters().errors < 2 && std::chrono::steady_clock::now() < until)
       std::this_thread::sleep_for(std::chrono::milliseconds(2));

@@ -1,0 +1,33 @@
+#!/usr/bin/env bash
+# Benchmarks headtrackd on a rendered replay: tracked-frame rate, latency from mid-exposure to
+# the published pose (p50/p99) and peak RSS, median over REPEATS runs.
+#   tools/bench-daemon.sh RIG MOTION FRAMES SPEED [REPEATS]
+#   SPEED 1 = real-time pace (latest frame wins), 0 = maximum pace (every frame set tracked)
+set -euo pipefail
+cd "$(dirname "$0")/.."
+RIG=${1:-mri2} MOTION=${2:-clinical} FRAMES=${3:-120} SPEED=${4:-1} REPEATS=${5:-3}
+BIN=${BUILD_DIR:-build}/bin
+DATA=data-cache/bench-$RIG-$MOTION-$FRAMES
+[ -f "$DATA/head_groundtruth/data.csv" ] || "$BIN/headtrack-sim" --rig "$RIG" --motion "$MOTION" --frames "$FRAMES" --seed 1 --out "$DATA" >/dev/null
+latest=true; [ "$SPEED" = 0 ] && latest=false
+STATE=$(mktemp -d)
+trap 'rm -rf "$STATE"' EXIT
+rates=() p50s=() p99s=() rss=() tracked=()
+for i in $(seq "$REPEATS"); do
+  /usr/bin/time -f "%M" -o "$STATE/rss" "$BIN/headtrackd" \
+    --set replay.dataset="$DATA" --set replay.speed="$SPEED" --set pipeline.latest_frame_wins=$latest \
+    --set udp.destinations='["127.0.0.1:9"]' --set shm.name=/headtrack-bench-$$ \
+    --set daemon.state_dir="$STATE" --set daemon.control_socket="$STATE/c.sock" 2> "$STATE/log"
+  line=$(grep "tracked-frame rate" "$STATE/log")
+  stop=$(grep "stopped after" "$STATE/log")
+  rates+=("$(sed -E 's/.*tracked-frame rate ([0-9.]+).*/\1/' <<<"$line")")
+  p50s+=("$(sed -E 's/.*p50 ([0-9.]+) ms, p99.*/\1/' <<<"$line")")
+  p99s+=("$(sed -E 's/.*p99 ([0-9.]+) ms, max.*/\1/' <<<"$line")")
+  tracked+=("$(sed -E 's/.*\(([0-9]+) ok.*/\1/' <<<"$stop")")
+  rss+=("$(cat "$STATE/rss")")
+  echo "run $i: $line | $(sed -E 's/.*info: //' <<<"$stop") | peak RSS $(cat "$STATE/rss") KiB" >&2
+done
+median() { printf '%s\n' "$@" | sort -g | awk '{a[NR]=$1} END {print a[int((NR+1)/2)]}'; }
+echo "$RIG $MOTION $FRAMES frames, speed $SPEED, $REPEATS runs (median): $(median "${rates[@]}") tracked poses/s," \
+     "latency p50 $(median "${p50s[@]}") ms, p99 $(median "${p99s[@]}") ms, ok poses $(median "${tracked[@]}")," \
+     "peak RSS $(( $(median "${rss[@]}") / 1024 )) MiB"
