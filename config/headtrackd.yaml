@@ -32,8 +32,8 @@ masks:
   volume: "auto"
   # sphere centre in the rig frame (volume: sphere) [m] range [-100, 100]
   volume_center_m: [0, 0, 0]
-  # sphere radius (sphere, and auto around the head) [m] range [0.01, 100]
-  volume_radius_m: 0.15
+  # sphere radius (sphere; auto: around the point the views converge on, then the map, at most half the working distance) [m] range [0.01, 100]
+  volume_radius_m: 0.1
 
 cross_view:
   # ratio test between views range [0.1, 1]

@@ -165,9 +165,12 @@ std::vector<TrackingPipeline::CameraHealth> TrackingPipeline::camera_health() co
 
 CameraFrame* TrackingPipeline::acquire(int camera) {
   if (!pool_) return nullptr;
-  if (!config_.latest_frame_wins && free_slot_count_.load() == 0) {
-    // Back-pressure (every frame set is processed): a frame that would need a new frame set
-    // waits in the driver (replay at maximum pace retries) instead of being dropped here.
+  // Back-pressure (every frame set is processed): a frame that would need a new frame set waits
+  // in the driver (replay at maximum pace retries) instead of being dropped here. Three sets in
+  // flight keep detect, match and pose busy; more would only queue and add latency.
+  constexpr int kBackPressureDepth = 3;
+  const int in_flight = static_cast<int>(slots_.size()) - free_slot_count_.load();
+  if (!config_.latest_frame_wins && in_flight >= kBackPressureDepth) {
     std::lock_guard lock(acquire_mutex_);
     bool awaited = false;
     for (const Slot* s : open_)

@@ -30,7 +30,7 @@ struct MaskConfig {
   // the head once the map exists), "sphere" (volume_center/volume_radius_m), "none".
   std::string volume = "auto";
   std::vector<double> volume_center_m{0, 0, 0};
-  double volume_radius_m = 0.15;
+  double volume_radius_m = 0.10;  // a head fits in ~0.1 m around where the views converge
 };
 
 struct CrossViewConfig {
