@@ -10,6 +10,7 @@
 #include <cmath>
 #include <ctime>
 #include <set>
+#include <thread>
 
 #include "daemon/app/output_factory.hpp"
 
@@ -315,6 +316,9 @@ void Daemon::reload() {
       // Release the old outputs first: they hold ports and the shared-memory name.
       auto old = pipeline_->outputs();
       pipeline_->set_outputs(nullptr);
+      // The publish thread may still hold the old set for the pose in hand (microseconds).
+      for (int i = 0; i < 200 && old && old.use_count() > 1; ++i)
+        std::this_thread::sleep_for(std::chrono::milliseconds(5));
       old.reset();
       auto outputs = make_outputs(fresh->config->outputs, config_.daemon.state_dir, this);
       if (!outputs) {
