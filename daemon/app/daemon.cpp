@@ -13,6 +13,7 @@
 #include <thread>
 
 #include "daemon/app/output_factory.hpp"
+#include "io/pose_log/pose_log_output.hpp"
 
 namespace headtrack {
 namespace {
@@ -40,16 +41,7 @@ class RecorderSink final : public RecordingSink {
   }
   void pose(const PublishedPose& p) override {
     if (p.frame_set < 0) return;  // a lost heartbeat: no frame set to go with it
-    PoseRecord r;
-    r.frame = p.frame_set;
-    r.t_ns = p.t_frame_set_ns;
-    r.status = p.status;
-    r.q = p.q;
-    r.t_mm = p.t_mm;
-    r.landmarks = p.landmarks;
-    r.inliers = p.inliers;
-    r.rms_px = p.rms_px;
-    recorder_->add_pose(r);
+    recorder_->add_pose(to_pose_record(p));  // the pose log's row, timestamps as the images'
   }
   void event(const TrackerEvent& e) override {
     recorder_->add_event(e.t_realtime_ns, to_string(e.type), double(e.value), e.text);
