@@ -221,7 +221,7 @@ void Daemon::tick() {
   const uint64_t tracked = c.ok + c.suspect;
   {
     std::lock_guard lock(window_mutex_);
-    window_.push_back({now, poses, tracked, sets, poses - heartbeats});
+    window_.push_back({now, poses, tracked, poses - heartbeats});
     while (window_.size() > 2 && now - window_.front().t > std::chrono::seconds(5)) window_.pop_front();
   }
   if (!ready_ && sets > 0) {
@@ -234,14 +234,14 @@ void Daemon::tick() {
   // thread's lost heartbeats show the loop is alive. Frames arriving while nothing but
   // heartbeats leave is a stalled pipeline: no ping, systemd restarts us.
   const bool real_poses = poses - heartbeats > last_watchdog_poses_ - last_watchdog_heartbeats_;
-  const bool frames_arriving = frames > last_watchdog_sets_;
+  const bool frames_arriving = frames > last_watchdog_frames_;
   const bool alive_idle = !frames_arriving && heartbeats > last_watchdog_heartbeats_;
   if (ready_ && (real_poses || alive_idle)) watchdog_->progress();
   if (real_poses || alive_idle) {
     last_watchdog_poses_ = poses;
     last_watchdog_heartbeats_ = heartbeats;
   }
-  last_watchdog_sets_ = frames;
+  last_watchdog_frames_ = frames;
 
   // Camera problems reported since the last tick.
   const auto health = pipeline_->camera_health();
@@ -345,6 +345,19 @@ void Daemon::reload() {
   reloading_ = false;
 }
 
+Daemon::Rates Daemon::recent_rates() const {
+  Rates r;
+  std::lock_guard lock(window_mutex_);
+  if (window_.size() < 2) return r;
+  const auto& a = window_.front();
+  const auto& b = window_.back();
+  const double dt = std::chrono::duration<double>(b.t - a.t).count();
+  if (dt > 0) r.poses_per_s = double(b.real_poses - a.real_poses) / dt;
+  const double n = double(b.poses - a.poses);
+  if (n > 0) r.tracked_percent = 100.0 * double(b.tracked - a.tracked) / n;
+  return r;
+}
+
 std::string Daemon::state_name() const {
   if (stopping_) return "stopping";
   if (reloading_) return "reloading";
@@ -354,18 +367,7 @@ std::string Daemon::state_name() const {
 }
 
 std::string Daemon::status_line() const {
-  double fps = 0, tracked_pct = 0;
-  {
-    std::lock_guard lock(window_mutex_);
-    if (window_.size() >= 2) {
-      const auto& a = window_.front();
-      const auto& b = window_.back();
-      const double dt = std::chrono::duration<double>(b.t - a.t).count();
-      if (dt > 0) fps = double(b.real_poses - a.real_poses) / dt;
-      const double n = double(b.poses - a.poses);
-      if (n > 0) tracked_pct = 100.0 * double(b.tracked - a.tracked) / n;
-    }
-  }
+  const auto [fps, tracked_pct] = recent_rates();
   const auto& lat = pipeline_->timings().latency;
   std::string err;
   {
@@ -386,20 +388,7 @@ json Daemon::status() {
   json j;
   j["state"] = state_name();
   j["uptime_s"] = std::chrono::duration<double>(Clock::now() - started_).count();
-  double fps = 0, tracked_pct = 0;
-  double window_s = 0;
-  std::vector<double> cam_fps;
-  {
-    std::lock_guard lock(window_mutex_);
-    if (window_.size() >= 2) {
-      const auto& a = window_.front();
-      const auto& b = window_.back();
-      window_s = std::chrono::duration<double>(b.t - a.t).count();
-      if (window_s > 0) fps = double(b.real_poses - a.real_poses) / window_s;
-      const double n = double(b.poses - a.poses);
-      if (n > 0) tracked_pct = 100.0 * double(b.tracked - a.tracked) / n;
-    }
-  }
+  const auto [fps, tracked_pct] = recent_rates();
   j["fps"] = fps;
   j["tracked_percent"] = tracked_pct;
   const auto& t = pipeline_->timings();

@@ -59,6 +59,11 @@ class Daemon final : public daemon::ControlHandler, public TrackerControl {
   void shutdown();
   std::string state_name() const;
   std::string status_line() const;
+  // Over the last ~5 s: poses from frame sets per second, and the share that were tracked.
+  struct Rates {
+    double poses_per_s = 0, tracked_percent = 0;
+  };
+  Rates recent_rates() const;
   void note_error(const std::string& message);
 
   DaemonOptions options_;
@@ -83,11 +88,11 @@ class Daemon final : public daemon::ControlHandler, public TrackerControl {
   // Rate windows (main thread writes, control thread reads under mutex).
   struct Sample {
     std::chrono::steady_clock::time_point t;
-    uint64_t poses, tracked, sets_in, real_poses;
+    uint64_t poses, tracked, real_poses;
   };
   mutable std::mutex window_mutex_;
   std::deque<Sample> window_;
-  uint64_t last_watchdog_poses_ = 0, last_watchdog_sets_ = 0, last_watchdog_heartbeats_ = 0;
+  uint64_t last_watchdog_poses_ = 0, last_watchdog_frames_ = 0, last_watchdog_heartbeats_ = 0;
   std::chrono::steady_clock::time_point last_status_, last_log_status_;
   mutable std::mutex error_mutex_;
   std::string last_error_;

@@ -31,10 +31,9 @@ class StageRing {
 
   // Consumer side, non-blocking.
   bool try_pop(T& out) { return queue_.pop(out); }
-  size_t available() const { return queue_.read_available(); }
 
-  // Consumer side: waits up to `timeout` for an element. False on timeout or when closed and
-  // empty.
+  // Consumer side: waits up to `timeout` for an element; false on timeout. Shutdown travels as
+  // an end-of-stream element (STYLE habit 6), so the ring itself has no closed state.
   template <typename Rep, typename Period>
   bool pop_wait(T& out, std::chrono::duration<Rep, Period> timeout) {
     if (queue_.pop(out)) return true;
@@ -42,27 +41,15 @@ class StageRing {
     waiting_.store(true, std::memory_order_relaxed);
     std::atomic_thread_fence(std::memory_order_seq_cst);
     bool popped = false;
-    cv_.wait_for(lock, timeout, [&] {
-      popped = queue_.pop(out);
-      return popped || closed_.load(std::memory_order_acquire);
-    });
+    cv_.wait_for(lock, timeout, [&] { return popped = queue_.pop(out); });
     waiting_.store(false, std::memory_order_relaxed);
     return popped;
   }
 
-  // Wakes the consumer for good (its pop_wait returns false once the ring is empty).
-  void close() {
-    closed_.store(true, std::memory_order_release);
-    std::lock_guard lock(mutex_);
-    cv_.notify_all();
-  }
-  bool closed() const { return closed_.load(std::memory_order_acquire); }
-  static constexpr size_t capacity() { return Capacity; }
 
  private:
   boost::lockfree::spsc_queue<T, boost::lockfree::capacity<Capacity>> queue_;
   std::atomic<bool> waiting_{false};
-  std::atomic<bool> closed_{false};
   std::mutex mutex_;
   std::condition_variable cv_;
 };

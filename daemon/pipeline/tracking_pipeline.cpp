@@ -111,6 +111,11 @@ void TrackingPipeline::set_outputs(std::shared_ptr<OutputSet> outputs) {
   outputs_ = std::move(outputs);
 }
 
+std::shared_ptr<RecordingSink> TrackingPipeline::recording() const {
+  std::lock_guard lock(outputs_mutex_);
+  return recording_;
+}
+
 std::shared_ptr<OutputSet> TrackingPipeline::outputs() const {
   std::lock_guard lock(outputs_mutex_);
   return outputs_;
@@ -303,11 +308,15 @@ void TrackingPipeline::end_of_stream() {
   to_detect_.push(&eos_);
 }
 
-void TrackingPipeline::release_slot(Slot* slot) {
+void TrackingPipeline::release_frames(Slot* slot) {
   for (auto*& f : slot->frames) {
     if (f) pool_->release(f);
     f = nullptr;
   }
+}
+
+void TrackingPipeline::release_slot(Slot* slot) {
+  release_frames(slot);
   slot->present = 0;
   free_slots_.push(slot);
   ++free_slot_count_;
@@ -386,17 +395,10 @@ void TrackingPipeline::detect_loop() {
     timings_.detect.record_ns(t1 - t0);
     slot->result = FrameResult{};
     slot->result.times.detect_ms = double(t1 - t0) * 1e-6;
-    std::shared_ptr<RecordingSink> rec;
-    {
-      std::lock_guard lock(outputs_mutex_);
-      rec = recording_;
-    }
+    const std::shared_ptr<RecordingSink> rec = recording();
     if (rec) rec->frame_set(slot->frame_set, slot->frames.data(), cameras_);
     // The images are no longer needed: buffers go back to the driver early.
-    for (auto*& f : slot->frames) {
-      if (f) pool_->release(f);
-      f = nullptr;
-    }
+    release_frames(slot);
     to_match_.push(slot);
     if (next) {  // the marker that ended the skip loop
       to_match_.push(next);
@@ -458,11 +460,7 @@ void TrackingPipeline::send(const PublishedPose& pose, OutputSet* outputs) {
     case PoseStatus::suspect: ++counters_.suspect; break;
     case PoseStatus::lost: ++counters_.lost; break;
   }
-  std::shared_ptr<RecordingSink> rec;
-  {
-    std::lock_guard lock(outputs_mutex_);
-    rec = recording_;
-  }
+  const std::shared_ptr<RecordingSink> rec = recording();
   if (rec) rec->pose(pose);
   {
     std::lock_guard lock(last_pose_mutex_);
@@ -479,11 +477,7 @@ void TrackingPipeline::drain_events(OutputSet* outputs) {
     pending.swap(events_);
     events_.reserve(kMaxQueuedEvents);
   }
-  std::shared_ptr<RecordingSink> rec;
-  {
-    std::lock_guard lock(outputs_mutex_);
-    rec = recording_;
-  }
+  const std::shared_ptr<RecordingSink> rec = recording();
   for (const auto& e : pending) {
     if (outputs)
       for (auto& o : outputs->outputs) o->publish_event(e);

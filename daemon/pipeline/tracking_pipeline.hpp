@@ -96,6 +96,7 @@ class TrackingPipeline final : public FrameSink {
   void set_outputs(std::shared_ptr<OutputSet> outputs);
   std::shared_ptr<OutputSet> outputs() const;
   void set_recording_sink(std::shared_ptr<RecordingSink> sink);
+  std::shared_ptr<RecordingSink> recording() const;
   // Any thread; delivered to the outputs by the publish thread (bounded; full = dropped).
   void post_event(EventType type, int64_t value, std::string text);
   void request_reference_reset(const std::string& reason);
@@ -147,6 +148,7 @@ class TrackingPipeline final : public FrameSink {
   void map_loop();
 
   void close_slot_locked(Slot* slot);  // completes the set's timing and pushes it to detect
+  void release_frames(Slot* slot);     // camera buffers back to the pool
   void release_slot(Slot* slot);       // frames back to the pool, slot back to the free list
   void publish_pose(Slot* slot, OutputSet* outputs);
   void publish_heartbeat(OutputSet* outputs);

@@ -133,7 +133,7 @@ void IgtlOutput::publish(const PublishedPose& pose) {
     q.m[r][3] = static_cast<float>(pose.t_mm[r]);
   }
   if (!queue_.push(q)) {
-    dropped_.fetch_add(1, std::memory_order_relaxed);  // I/O thread behind: newest lost, counted
+    stats_.dropped.fetch_add(1, std::memory_order_relaxed);  // I/O thread behind: newest lost, counted
     return;
   }
   const uint64_t one = 1;
@@ -142,21 +142,7 @@ void IgtlOutput::publish(const PublishedPose& pose) {
 }
 
 OutputCounters IgtlOutput::counters() const {
-  OutputCounters c;
-  c.sent = sent_.load(std::memory_order_relaxed);
-  c.dropped = dropped_.load(std::memory_order_relaxed);
-  c.errors = errors_.load(std::memory_order_relaxed);
-  c.bad_input = bad_input_.load(std::memory_order_relaxed);
-  c.clients = clients_.load(std::memory_order_relaxed);
-  std::lock_guard lock(error_mutex_);
-  c.last_error = last_error_;
-  return c;
-}
-
-void IgtlOutput::note_error(std::string text) {
-  errors_.fetch_add(1, std::memory_order_relaxed);
-  std::lock_guard lock(error_mutex_);
-  last_error_ = std::move(text);
+  return stats_.snapshot(clients_.load(std::memory_order_relaxed));
 }
 
 namespace {
@@ -206,7 +192,7 @@ void IgtlOutput::run() {
   std::vector<uint8_t> rx(4096);
 
   auto drop_client = [&](size_t i, const std::string& why, bool is_error) {
-    if (is_error) note_error("igtl client " + im.clients[i].peer + ": " + why);
+    if (is_error) stats_.record_error("igtl client " + im.clients[i].peer + ": " + why);
     ::close(im.clients[i].fd);
     im.clients.erase(im.clients.begin() + static_cast<std::ptrdiff_t>(i));
     clients_.store(static_cast<uint32_t>(im.clients.size()), std::memory_order_relaxed);
@@ -214,9 +200,9 @@ void IgtlOutput::run() {
 
   auto send_to = [&](Client& c, igtl::MessageBase* msg, int64_t now) {
     if (enqueue(c, msg->GetPackPointer(), static_cast<size_t>(msg->GetPackSize()), im.options.client_buffer_bytes, now)) {
-      sent_.fetch_add(1, std::memory_order_relaxed);
+      stats_.sent.fetch_add(1, std::memory_order_relaxed);
     } else {
-      dropped_.fetch_add(1, std::memory_order_relaxed);
+      stats_.dropped.fetch_add(1, std::memory_order_relaxed);
     }
   };
 
@@ -299,11 +285,8 @@ void IgtlOutput::run() {
         c.tdata = false;
         break;
       case igtl_wire::Kind::bad:
-        bad_input_.fetch_add(1, std::memory_order_relaxed);
-        {
-          std::lock_guard lock(error_mutex_);
-          last_error_ = "igtl client " + c.peer + ": " + msg.problem;
-        }
+        stats_.bad_input.fetch_add(1, std::memory_order_relaxed);
+        stats_.note_error("igtl client " + c.peer + ": " + msg.problem);
         return;
       default:
         return;  // STATUS, TRANSFORM and other types from clients carry nothing for us
@@ -325,7 +308,7 @@ void IgtlOutput::run() {
     // The timeout only bounds how late a stalled client is noticed; wake-ups come by eventfd.
     const int ready = ::poll(fds.data(), fds.size(), 100);
     if (ready < 0 && errno != EINTR) {
-      note_error(std::string("igtl poll: ") + std::strerror(errno));
+      stats_.record_error(std::string("igtl poll: ") + std::strerror(errno));
       break;
     }
     const int64_t now = monotonic_ns();
@@ -351,7 +334,7 @@ void IgtlOutput::run() {
             const auto step = c.reader.next(p, end, msg);
             if (step == igtl_wire::Reader::Step::need_more) break;
             if (step == igtl_wire::Reader::Step::fatal) {
-              bad_input_.fetch_add(1, std::memory_order_relaxed);
+              stats_.bad_input.fetch_add(1, std::memory_order_relaxed);
               gone = true;
               why = c.reader.problem();
               break;
@@ -408,7 +391,7 @@ void IgtlOutput::run() {
                                               static_cast<size_t>(im.status->GetPackSize()), MSG_DONTWAIT | MSG_NOSIGNAL);
           ::close(fd);
           refused_.fetch_add(1, std::memory_order_relaxed);
-          note_error("igtl client " + name + " refused: max_clients " + std::to_string(im.max_clients) + " reached");
+          stats_.record_error("igtl client " + name + " refused: max_clients " + std::to_string(im.max_clients) + " reached");
           continue;
         }
         const int one = 1;

@@ -12,6 +12,7 @@
 #include <boost/lockfree/spsc_queue.hpp>
 
 #include "io/outputs/outputs_config.hpp"
+#include "io/outputs/output_stats.hpp"
 #include "io/outputs/published_pose.hpp"
 #include "pipeline/core/result.hpp"
 
@@ -62,18 +63,11 @@ class IgtlOutput final : public PoseOutput {
   int wake_fd_ = -1;
   std::atomic<bool> stop_{false};
   boost::lockfree::spsc_queue<QueuedPose, boost::lockfree::capacity<512>> queue_;
-  std::atomic<uint64_t> sent_{0};
-  std::atomic<uint64_t> dropped_{0};
-  std::atomic<uint64_t> errors_{0};
-  std::atomic<uint64_t> bad_input_{0};
+  OutputStats stats_;
   std::atomic<uint32_t> clients_{0};
   std::atomic<uint64_t> slow_dropped_{0};
   std::atomic<uint64_t> refused_{0};
-  mutable std::mutex error_mutex_;  // last_error only; never taken by publish()
-  std::string last_error_;
   std::thread thread_;
-
-  void note_error(std::string text);
 };
 
 Result<std::unique_ptr<PoseOutput>> make_igtl_output(const IgtlOutputConfig& config);

@@ -67,7 +67,7 @@ void PoseLogOutput::publish(const PublishedPose& pose) {
   if (pose.frame_set < 0) return;
   // try_enqueue never allocates or waits: a disk that falls behind loses rows, not frames.
   if (!queue_.try_enqueue(Item{to_pose_record(pose), false}))
-    dropped_.fetch_add(1, std::memory_order_relaxed);
+    stats_.dropped.fetch_add(1, std::memory_order_relaxed);
 }
 
 Result<void> PoseLogOutput::open_fresh() {
@@ -110,8 +110,8 @@ void PoseLogOutput::writer_loop() {
     const PoseRecord& r = item.record;
     // Same rule as PoseCsvWriter: a row load_pose_csv would reject is never written.
     if (!r.q.coeffs().allFinite() || !r.t_mm.allFinite() || !std::isfinite(r.rms_px)) {
-      errors_.fetch_add(1, std::memory_order_relaxed);
-      note_error(path_.string() + ": frame " + std::to_string(r.frame) + ": non-finite pose not logged");
+      stats_.errors.fetch_add(1, std::memory_order_relaxed);
+      stats_.note_error(path_.string() + ": frame " + std::to_string(r.frame) + ": non-finite pose not logged");
       continue;
     }
     const std::string row = format_pose_row(item.record) + '\n';
@@ -121,20 +121,20 @@ void PoseLogOutput::writer_loop() {
     const bool too_old = std::chrono::steady_clock::now() - opened_at_ >= max_age_;
     if (too_big || too_old || !out_.is_open()) {
       if (auto rotated = rotate(); !rotated) {
-        errors_.fetch_add(1, std::memory_order_relaxed);
-        note_error(rotated.error().message);
+        stats_.errors.fetch_add(1, std::memory_order_relaxed);
+        stats_.note_error(rotated.error().message);
         continue;  // this row is lost; the next one tries again
       }
     }
     out_ << row;
     if (!out_) {
-      errors_.fetch_add(1, std::memory_order_relaxed);
-      note_error(path_.string() + ": write error");
+      stats_.errors.fetch_add(1, std::memory_order_relaxed);
+      stats_.note_error(path_.string() + ": write error");
       out_.close();  // reopened (rotated) on the next row
       continue;
     }
     bytes_ += row.size();
-    written_.fetch_add(1, std::memory_order_relaxed);
+    stats_.sent.fetch_add(1, std::memory_order_relaxed);
     // Flush whenever the queue runs dry: at most the rows of one burst are lost in a crash.
     if (queue_.size_approx() == 0) out_.flush();
   }
@@ -142,20 +142,7 @@ void PoseLogOutput::writer_loop() {
   out_.close();
 }
 
-void PoseLogOutput::note_error(const std::string& message) {
-  std::lock_guard lock(error_mutex_);
-  last_error_ = message;
-}
-
-OutputCounters PoseLogOutput::counters() const {
-  OutputCounters c;
-  c.sent = written_.load(std::memory_order_relaxed);
-  c.dropped = dropped_.load(std::memory_order_relaxed);
-  c.errors = errors_.load(std::memory_order_relaxed);
-  std::lock_guard lock(error_mutex_);
-  c.last_error = last_error_;
-  return c;
-}
+OutputCounters PoseLogOutput::counters() const { return stats_.snapshot(0); }
 
 Result<std::unique_ptr<PoseOutput>> make_pose_log_output(const PoseLogConfig& config,
                                                          const fs::path& state_dir) {

@@ -15,6 +15,7 @@
 #include <readerwriterqueue/readerwritercircularbuffer.h>
 
 #include "io/outputs/outputs_config.hpp"
+#include "io/outputs/output_stats.hpp"
 #include "io/outputs/published_pose.hpp"
 #include "io/pose_csv.hpp"
 #include "pipeline/core/result.hpp"
@@ -53,7 +54,6 @@ class PoseLogOutput final : public PoseOutput {
   Result<void> open_fresh();
   Result<void> rotate();
   void writer_loop();
-  void note_error(const std::string& message);
 
   std::filesystem::path path_;
   uint64_t max_bytes_;
@@ -67,9 +67,7 @@ class PoseLogOutput final : public PoseOutput {
 
   moodycamel::BlockingReaderWriterCircularBuffer<Item> queue_{kQueueCapacity};
   std::thread writer_;
-  std::atomic<uint64_t> written_{0}, dropped_{0}, errors_{0};
-  mutable std::mutex error_mutex_;
-  std::string last_error_;
+  OutputStats stats_;  // sent = rows written
 };
 
 Result<std::unique_ptr<PoseOutput>> make_pose_log_output(const PoseLogConfig& config,

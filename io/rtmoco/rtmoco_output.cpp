@@ -68,12 +68,12 @@ void RtmocoOutput::publish(const PublishedPose& pose) {
   const ssize_t n = ::sendto(send_fd_, packet.data(), packet.size(), MSG_DONTWAIT | MSG_NOSIGNAL,
                              reinterpret_cast<const sockaddr*>(&destination_.addr), sizeof destination_.addr);
   if (n == static_cast<ssize_t>(packet.size())) {
-    sent_.fetch_add(1, std::memory_order_relaxed);
+    stats_.sent.fetch_add(1, std::memory_order_relaxed);
   } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
-    dropped_.fetch_add(1, std::memory_order_relaxed);
+    stats_.dropped.fetch_add(1, std::memory_order_relaxed);
   } else {
-    errors_.fetch_add(1, std::memory_order_relaxed);
-    note_error(destination_.text + ": " + (n < 0 ? std::strerror(errno) : "short send"));
+    stats_.errors.fetch_add(1, std::memory_order_relaxed);
+    stats_.note_error(destination_.text + ": " + (n < 0 ? std::strerror(errno) : "short send"));
   }
 }
 
@@ -86,8 +86,8 @@ void RtmocoOutput::receive_loop() {
     const int rc = ::poll(fds, 2, -1);
     if (rc < 0) {
       if (errno == EINTR) continue;
-      note_error(std::string("rtmoco: poll(): ") + std::strerror(errno));
-      errors_.fetch_add(1, std::memory_order_relaxed);
+      stats_.note_error(std::string("rtmoco: poll(): ") + std::strerror(errno));
+      stats_.errors.fetch_add(1, std::memory_order_relaxed);
       return;
     }
     if (fds[1].revents != 0) return;
@@ -96,8 +96,8 @@ void RtmocoOutput::receive_loop() {
       const ssize_t n = ::recv(recv_fd_, buf.data(), buf.size(), MSG_DONTWAIT | MSG_TRUNC);
       if (n < 0) {
         if (errno != EAGAIN && errno != EWOULDBLOCK && errno != EINTR) {
-          errors_.fetch_add(1, std::memory_order_relaxed);
-          note_error(std::string("rtmoco: recv(): ") + std::strerror(errno));
+          stats_.errors.fetch_add(1, std::memory_order_relaxed);
+          stats_.note_error(std::string("rtmoco: recv(): ") + std::strerror(errno));
         }
         break;
       }
@@ -115,8 +115,8 @@ void RtmocoOutput::handle_scanner_datagram(const uint8_t* data, size_t size, siz
                     : Result<rtmoco::ScannerPacket>(make_error(
                           "rtmoco scanner packet: " + std::to_string(real_size) + " bytes, expected 40"));
   if (!packet) {
-    bad_input_.fetch_add(1, std::memory_order_relaxed);
-    note_error(packet.error().message);
+    stats_.bad_input.fetch_add(1, std::memory_order_relaxed);
+    stats_.note_error(packet.error().message);
     return;
   }
   // Edge-triggered: the scanner may repeat initial_position = 1 in every packet while the
@@ -134,22 +134,7 @@ void RtmocoOutput::handle_scanner_datagram(const uint8_t* data, size_t size, siz
                                       std::to_string(packet->frame) + ")");
 }
 
-void RtmocoOutput::note_error(const std::string& message) {
-  std::lock_guard lock(mutex_);
-  last_error_ = message;
-}
-
-OutputCounters RtmocoOutput::counters() const {
-  OutputCounters c;
-  c.sent = sent_.load(std::memory_order_relaxed);
-  c.dropped = dropped_.load(std::memory_order_relaxed);
-  c.errors = errors_.load(std::memory_order_relaxed);
-  c.bad_input = bad_input_.load(std::memory_order_relaxed);
-  c.clients = 1;
-  std::lock_guard lock(mutex_);
-  c.last_error = last_error_;
-  return c;
-}
+OutputCounters RtmocoOutput::counters() const { return stats_.snapshot(1); }
 
 RtmocoScannerState RtmocoOutput::scanner_state() const {
   std::lock_guard lock(mutex_);

@@ -11,6 +11,7 @@
 #include <thread>
 
 #include "io/outputs/outputs_config.hpp"
+#include "io/outputs/output_stats.hpp"
 #include "io/outputs/published_pose.hpp"
 #include "io/rtmoco/rtmoco_packet.hpp"
 #include "io/udp/endpoint.hpp"
@@ -43,7 +44,6 @@ class RtmocoOutput final : public PoseOutput {
   RtmocoOutput() = default;
   void receive_loop();
   void handle_scanner_datagram(const uint8_t* data, size_t size, size_t real_size);
-  void note_error(const std::string& message);
 
   rtmoco::ByteOrder order_ = rtmoco::ByteOrder::little;
   int packet_type_ = 0;
@@ -56,9 +56,8 @@ class RtmocoOutput final : public PoseOutput {
   int32_t previous_initial_position_ = 0;  // receive thread only
   std::thread receiver_;
 
-  std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_{0}, bad_input_{0};
-  mutable std::mutex mutex_;  // guards last_error_ and scanner_; never taken by publish()'s fast path
-  std::string last_error_;
+  OutputStats stats_;
+  mutable std::mutex mutex_;  // guards scanner_; never taken by publish()'s fast path
   RtmocoScannerState scanner_;
 };
 

@@ -62,31 +62,19 @@ void UdpPoseOutput::send_to_all(const uint8_t* data, size_t size) {
     const ssize_t n = ::sendto(fd_, data, size, MSG_DONTWAIT | MSG_NOSIGNAL,
                                reinterpret_cast<const sockaddr*>(&dest.addr), sizeof dest.addr);
     if (n == static_cast<ssize_t>(size)) {
-      sent_.fetch_add(1, std::memory_order_relaxed);
+      stats_.sent.fetch_add(1, std::memory_order_relaxed);
     } else if (n < 0 && (errno == EAGAIN || errno == EWOULDBLOCK || errno == ENOBUFS)) {
       // Socket buffer or device queue full: this datagram is lost, the next one is fresh.
-      dropped_.fetch_add(1, std::memory_order_relaxed);
+      stats_.dropped.fetch_add(1, std::memory_order_relaxed);
     } else {
-      errors_.fetch_add(1, std::memory_order_relaxed);
-      note_error(dest.text + ": " + (n < 0 ? std::strerror(errno) : "short send"));
+      stats_.errors.fetch_add(1, std::memory_order_relaxed);
+      stats_.note_error(dest.text + ": " + (n < 0 ? std::strerror(errno) : "short send"));
     }
   }
 }
 
-void UdpPoseOutput::note_error(const std::string& message) {
-  std::lock_guard lock(error_mutex_);
-  last_error_ = message;
-}
-
 OutputCounters UdpPoseOutput::counters() const {
-  OutputCounters c;
-  c.sent = sent_.load(std::memory_order_relaxed);
-  c.dropped = dropped_.load(std::memory_order_relaxed);
-  c.errors = errors_.load(std::memory_order_relaxed);
-  c.clients = static_cast<uint32_t>(destinations_.size());
-  std::lock_guard lock(error_mutex_);
-  c.last_error = last_error_;
-  return c;
+  return stats_.snapshot(static_cast<uint32_t>(destinations_.size()));
 }
 
 Result<std::unique_ptr<PoseOutput>> make_udp_output(const UdpOutputConfig& config) {

@@ -9,6 +9,7 @@
 #include <vector>
 
 #include "io/outputs/outputs_config.hpp"
+#include "io/outputs/output_stats.hpp"
 #include "io/outputs/published_pose.hpp"
 #include "io/udp/endpoint.hpp"
 #include "pipeline/core/result.hpp"
@@ -32,14 +33,11 @@ class UdpPoseOutput final : public PoseOutput {
  private:
   UdpPoseOutput() = default;
   void send_to_all(const uint8_t* data, size_t size);
-  void note_error(const std::string& message);
 
   int fd_ = -1;
   std::vector<udp::Endpoint> destinations_;
   bool events_ = true;
-  std::atomic<uint64_t> sent_{0}, dropped_{0}, errors_{0};
-  mutable std::mutex error_mutex_;  // guards last_error_ only; taken on the error path
-  std::string last_error_;
+  OutputStats stats_;
 };
 
 Result<std::unique_ptr<PoseOutput>> make_udp_output(const UdpOutputConfig& config);
