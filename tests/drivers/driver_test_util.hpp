@@ -17,25 +17,9 @@
 #include "drivers/frame_pool.hpp"
 #include "io/dataset.hpp"
 #include "tests/common/test_data.hpp"
+#include "tests/common/test_rig.hpp"
 
 namespace headtrack::test {
-
-inline Rig make_rig(int cameras, int width, int height, double rate_hz) {
-  Rig rig;
-  for (int c = 0; c < cameras; ++c) {
-    CameraModel m;
-    m.name = "cam" + std::to_string(c);
-    m.width = width;
-    m.height = height;
-    m.fu = m.fv = 400;
-    m.cu = 0.5 * (width - 1);
-    m.cv = 0.5 * (height - 1);
-    m.rate_hz = rate_hz;
-    m.T_rig_cam.translation() = Eigen::Vector3d(0.1 * c, 0, 0);
-    rig.cameras.push_back(m);
-  }
-  return rig;
-}
 
 // A deterministic image that differs per camera and stamp, so that mixed-up frames show.
 inline cv::Mat pattern(int camera, int64_t t_ns, int width, int height) {

@@ -13,6 +13,7 @@
 #include "io/pose_csv.hpp"
 #include "io/recording/recorder.hpp"
 #include "tests/common/test_data.hpp"
+#include "tests/common/test_rig.hpp"
 
 namespace headtrack {
 namespace {
@@ -21,20 +22,7 @@ namespace fs = std::filesystem;
 using clk = std::chrono::steady_clock;
 
 Rig make_rig(int cameras, int width, int height) {
-  Rig rig;
-  for (int c = 0; c < cameras; ++c) {
-    CameraModel m;
-    m.name = "cam" + std::to_string(c);
-    m.width = width;
-    m.height = height;
-    m.fu = m.fv = 500;
-    m.cu = 0.5 * (width - 1);
-    m.cv = 0.5 * (height - 1);
-    m.rate_hz = 30;
-    m.T_rig_cam.translation() = Eigen::Vector3d(0.05 * c, 0, 0);
-    rig.cameras.push_back(m);
-  }
-  return rig;
+  return test::make_rig(cameras, width, height, 30, 500, 0.05);
 }
 
 // Camera-like content: smoothed noise (compresses like a real image, unlike pure noise).
