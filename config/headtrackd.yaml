@@ -66,6 +66,10 @@ database:
   unreliable_min_matches: 6
   # outlier fraction above which a landmark is removed range [0, 1]
   unreliable_outlier_ratio: 0.5
+  # no new landmarks this close to a point found to be static scene (coil, headrest); 0 = off [m] range [0, 0.05]
+  static_scene_radius_m: 0.004
+  # experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)
+  separate_static_motion: false
   # new landmarks closer than this to a known one are not added [px] range [0, 50]
   new_landmark_min_separation_px: 2
 

@@ -35,6 +35,8 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("database.auto_update", &database.auto_update, "refresh a landmark's position when it is re-observed");
   s.add("database.unreliable_min_matches", &database.unreliable_min_matches, 1, 1000, "", "matches before a landmark's reliability is judged");
   s.add("database.unreliable_outlier_ratio", &database.unreliable_outlier_ratio, 0, 1, "", "outlier fraction above which a landmark is removed");
+  s.add("database.static_scene_radius_m", &database.static_scene_radius_m, 0, 0.05, "m", "no new landmarks this close to a point found to be static scene (coil, headrest); 0 = off");
+  s.add("database.separate_static_motion", &database.separate_static_motion, "experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)");
   s.add("database.new_landmark_min_separation_px", &database.new_landmark_min_separation_px, 0, 50, "px", "new landmarks closer than this to a known one are not added");
 
   s.add("pose.iterations", &pose.iterations, 1, 100, "", "Gauss-Newton iterations");

@@ -52,6 +52,13 @@ struct DatabaseConfig {
   int unreliable_min_matches = 6; // prune landmarks that were outliers in most of >= N matches
   double unreliable_outlier_ratio = 0.5;
   double new_landmark_min_separation_px = 2.0;  // a new landmark must not duplicate a projected one
+  // Static scene (the rig is fixed to the scanner): landmarks that stay where they were first
+  // seen while the head moves leave the map, and no new one is added within this radius of them.
+  double static_scene_radius_m = 0.004;
+  // Two-motion re-solve when static scene outnumbers the head in the map (Tracker::
+  // separate_static_scene). Off by default: on pet4 laser with non-rigid events it took an
+  // eyebrow patch for the head (0.21 -> 0.69 mm).
+  bool separate_static_motion = false;
 };
 
 struct PoseConfig {

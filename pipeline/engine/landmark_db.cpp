@@ -1,6 +1,7 @@
 // LandmarkDatabase: storage, compaction, FLANN index and a versioned binary file format.
 #include "pipeline/engine/landmark_db.hpp"
 
+#include <algorithm>
 #include <array>
 #include <cstring>
 #include <fstream>
@@ -52,6 +53,19 @@ void LandmarkDatabase::compact() {
   desc_owner_ = std::move(owner);
   index_.reset();  // indices changed
   indexed_rows_ = 0;
+  ++generation_;
+}
+
+void LandmarkDatabase::remap(const std::vector<int64_t>& ids, std::vector<int>& indices) const {
+  // Ids grow with the index and compaction keeps the order, so a binary search finds them.
+  indices.resize(ids.size());
+  for (size_t k = 0; k < ids.size(); ++k) {
+    const auto it = std::lower_bound(landmarks_.begin(), landmarks_.end(), ids[k],
+                                     [](const Landmark& l, int64_t id) { return l.id < id; });
+    indices[k] = it != landmarks_.end() && it->id == ids[k] && it->alive
+                     ? static_cast<int>(it - landmarks_.begin())
+                     : -1;
+  }
 }
 
 float LandmarkDatabase::min_distance2(int index, const float* descriptor) const {

@@ -26,6 +26,11 @@ struct Landmark {
   // Frames whose observation fitted the static scene (the reference pose) better than the head's
   // motion, and frames where it fitted the head better: static background leaves the map.
   int static_votes = 0, moving_votes = 0;
+  // Where it was first seen in this session, in the rig frame: the static-scene hypothesis (a
+  // landmark on the coil or bed stays there whatever the head does). Not saved: a loaded map
+  // takes it from its first sighting.
+  Eigen::Vector3d X_static_rig = Eigen::Vector3d::Zero();
+  bool has_static_ref = false;
   bool alive = true;
   int desc_begin = 0, desc_count = 0;  // rows in LandmarkDatabase::descriptors()
 };
@@ -37,8 +42,14 @@ class LandmarkDatabase {
   // Adds a landmark with 1..n descriptor rows (CV_32F, dims columns). Returns its index.
   int add(const Eigen::Vector3d& X_ref, const cv::Mat& descriptor_rows, int frame);
   void remove(int index);  // marks dead; compact() reclaims
-  // Removes dead landmarks and renumbers; invalidates indices.
+  // Removes dead landmarks and renumbers; invalidates indices (generation() changes).
   void compact();
+  // Changes whenever indices were renumbered: a holder of indices from an older generation
+  // must map them again through the landmarks' ids (remap()).
+  uint64_t generation() const { return generation_; }
+  // Rewrites indices of an older generation to this one (-1: the landmark is gone), given the
+  // ids they had.
+  void remap(const std::vector<int64_t>& ids, std::vector<int>& indices) const;
 
   size_t size() const { return landmarks_.size(); }
   size_t alive_count() const { return alive_; }
@@ -71,6 +82,7 @@ class LandmarkDatabase {
   std::vector<int> desc_owner_;   // landmark index of each descriptor row
   size_t alive_ = 0;
   int64_t next_id_ = 1;
+  uint64_t generation_ = 0;
   std::unique_ptr<cv::flann::Index> index_;
   size_t indexed_rows_ = 0;
   cv::Mat indexed_descriptors_;  // the matrix the index refers to

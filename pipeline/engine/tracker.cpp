@@ -55,6 +55,7 @@ Tracker::Tracker(Rig rig, EngineConfig config)
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
   facial_masks_.resize(n);
   static_masks_ = build_static_masks(config_.masks.strip_px, config_.masks.image_dir);
+  static_scene_ = StaticScene(config_.database.static_scene_radius_m);
   volume_radius_m_ = config_.masks.volume_radius_m;
   if (config_.masks.volume == "auto") {
     volume_center_rig_ = convergence_point(rig_);
@@ -160,6 +161,7 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
   if (!db) return db.error();
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
+  static_scene_.clear();
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& l : db_.landmarks()) sum += l.X_ref;
   if (db_.size() > 0) map_centroid_ref_ = sum / double(db_.size());
@@ -312,7 +314,9 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {
-    db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame));
+    const int li = db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame));
+    db_[size_t(li)].X_static_rig = t->X_rig;
+    db_[size_t(li)].has_static_ref = true;
     sum += t->X_rig;
   }
   map_centroid_ref_ = sum / double(keep.size());
@@ -343,6 +347,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
   std::vector<uint8_t> counted(db_.size(), 0);
   for (size_t k = 0; k < corr.size(); ++k) {
     const int li = corr[k].landmark_id;
+    if (li < 0 || size_t(li) >= db_.size() || !db_[size_t(li)].alive) continue;  // gone meanwhile
     Landmark& l = db_[size_t(li)];
     const auto [c, f] = corr_feature[k];
     const int t = track_of[size_t(c)][size_t(f)];
@@ -354,16 +359,24 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     }
     // Static-scene test: does the observation fit the landmark left at its reference position
     // better than moved with the head? Decided only once the two predictions are well apart.
-    {
+    if (!l.has_static_ref) {
+      l.X_static_rig = M * l.X_ref;
+      l.has_static_ref = true;
+    } else {
       const auto& pc = cameras_[size_t(c)];
-      const Eigen::Vector3d p_head = pc.to_cam(M * l.X_ref), p_static = pc.to_cam(l.X_ref);
+      const Eigen::Vector3d p_head = pc.to_cam(M * l.X_ref), p_static = pc.to_cam(l.X_static_rig);
       if (p_head.z() > 1e-6 && p_static.z() > 1e-6) {
         const Eigen::Vector2d u_head = pc.project(p_head), u_static = pc.project(p_static);
         if ((u_head - u_static).norm() > 1.5) {
-          if ((corr[k].ideal_px - u_static).norm() < (corr[k].ideal_px - u_head).norm())
+          const double e_static = (corr[k].ideal_px - u_static).norm();
+          const double e_head = (corr[k].ideal_px - u_head).norm();
+          if (e_static < e_head) {
             ++l.static_votes;
-          else
+            // Decisive: where it was, and well away from where the head took it.
+            if (e_static < 1.0 && e_head > 3.0) l.static_votes = std::max(l.static_votes, l.moving_votes + 2);
+          } else {
             ++l.moving_votes;
+          }
         }
       }
     }
@@ -389,6 +402,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     Landmark& l = db_[li];
     if (!l.alive || !counted[li]) continue;
     if (l.static_votes >= 2 && l.static_votes > l.moving_votes) {
+      static_scene_.add(l.X_static_rig);
       db_.remove(static_cast<int>(li));
       continue;
     }
@@ -420,6 +434,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       if (track_matched[t]) continue;
       const Track& tr = tracks[t];
       if (!in_volume(tr.X_rig, M)) continue;
+      if (static_scene_.contains(tr.X_rig)) continue;
       bool near = false;
       for (int v = 0; v < tr.num_views && !near; ++v) {
         const size_t c = size_t(tr.camera[size_t(v)]);
@@ -427,7 +442,9 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
       if (near) continue;
-      db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame));
+      const int li = db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame));
+      db_[size_t(li)].X_static_rig = tr.X_rig;
+      db_[size_t(li)].has_static_ref = true;
       ++added;
     }
   }
@@ -448,6 +465,61 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
   }
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
   return added;
+}
+
+void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& corr,
+                                    std::vector<std::array<int, 2>>& corr_feature,
+                                    estimation::PoseSolution& sol, std::vector<int>& static_landmarks) {
+  // Two rigid motions in one frame: the head, and the static scene (coil, headrest, bed) that
+  // stays where it was first seen because the rig is fixed to the scanner. While the head has
+  // not moved the two are indistinguishable and both enter the map; when the static part is the
+  // larger, the solve locks onto it and the head's correspondences become its outliers. Look for
+  // that pattern: inliers mostly where they were first seen, and outliers that moved since and
+  // agree on one rigid motion of their own. That motion is the head's.
+  const size_t n = corr.size();
+  if (n < 16 || sol.inliers.size() != n) return;
+  std::vector<double> r_static(n, -1.0);
+  int inliers_static = 0;
+  std::vector<estimation::Correspondence> moved;
+  for (size_t k = 0; k < n; ++k) {
+    const Landmark& l = db_[size_t(corr[k].landmark_id)];
+    if (!l.has_static_ref) continue;
+    const auto& pc = cameras_[size_t(corr[k].camera)];
+    const Eigen::Vector3d p = pc.to_cam(l.X_static_rig);
+    if (p.z() <= 1e-6) continue;
+    r_static[k] = (pc.project(p) - corr[k].ideal_px).norm();
+    if (sol.inliers[k] && r_static[k] < 1.0) ++inliers_static;
+    if (!sol.inliers[k] && r_static[k] > 3.0) moved.push_back(corr[k]);
+  }
+  const int min_group = std::max(config_.pose.min_inliers, 8);
+  if (inliers_static < std::max(min_group, sol.num_inliers / 2)) return;
+  if (static_cast<int>(moved.size()) < min_group) return;
+  estimation::PnpRansacOptions o;
+  o.threshold_px = config_.pose.absolute_threshold_px;
+  o.max_iterations = config_.pose.ransac_iterations;
+  o.min_inliers = min_group;
+  const auto head = estimation::ransac_pnp(cameras_, moved, o);
+  if (!head.ok() || head.num_inliers < min_group) return;
+  // The static correspondences the head's motion cannot explain leave the solve (and the map).
+  std::vector<estimation::Correspondence> corr2;
+  std::vector<std::array<int, 2>> corr_feature2;
+  std::vector<int> statics;
+  for (size_t k = 0; k < n; ++k) {
+    if (r_static[k] >= 0 && r_static[k] < 1.0 &&
+        estimation::reprojection_error_px(cameras_[size_t(corr[k].camera)], corr[k], head.M) > 3.0) {
+      statics.push_back(corr[k].landmark_id);
+      continue;
+    }
+    corr2.push_back(corr[k]);
+    corr_feature2.push_back(corr_feature[k]);
+  }
+  estimation::PoseSolution sol2;
+  estimation::solve_pose(cameras_, corr2, head.M, solver_options(), workspace_, sol2);
+  if (!sol2.ok() || sol2.num_inliers < head.num_inliers) return;
+  sol = std::move(sol2);
+  corr = std::move(corr2);
+  corr_feature = std::move(corr_feature2);
+  static_landmarks = std::move(statics);
 }
 
 FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features) {
@@ -479,6 +551,17 @@ int Tracker::apply_map_update(MapUpdateJob& job) {
   job.pending = false;
   std::lock_guard lock(db_mutex_);
   if (job.reference_id != reference_id_.load() || reset_requested_.load()) return 0;
+  if (job.db_generation != db_.generation()) {
+    std::vector<int> indices;
+    db_.remap(job.corr_ids, indices);
+    for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
+    db_.remap(job.static_ids, job.static_landmarks);
+  }
+  for (const int li : job.static_landmarks) {
+    if (li < 0 || size_t(li) >= db_.size() || !db_[size_t(li)].alive) continue;
+    static_scene_.add(db_[size_t(li)].X_static_rig);
+    db_.remove(li);
+  }
   return update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature,
                     job.inliers);
 }
@@ -506,6 +589,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   std::unique_lock lock(db_mutex_);
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
+    static_scene_.clear();
     reset_tracking_locked();
     last_M_ = Eigen::Isometry3d::Identity();
   }
@@ -580,6 +664,10 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.pose_ms += ms_since(t0);
   }
+  std::vector<int> static_landmarks;
+  if (solved && config_.database.separate_static_motion)
+    separate_static_scene(corr, corr_feature, sol, static_landmarks);
+
   result.correspondences = static_cast<int>(corr.size());
   result.database_size = static_cast<int>(db_.alive_count());
   if (!solved) {
@@ -629,6 +717,15 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
   // neither add nor move landmarks. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
+  if (!suspect) {
+    // Ids as well as indices: the map update of an earlier frame may compact the database
+    // before this job runs.
+    job.db_generation = db_.generation();
+    job.corr_ids.resize(corr.size());
+    for (size_t k = 0; k < corr.size(); ++k) job.corr_ids[k] = db_[size_t(corr[k].landmark_id)].id;
+    job.static_ids.resize(static_landmarks.size());
+    for (size_t k = 0; k < static_landmarks.size(); ++k) job.static_ids[k] = db_[size_t(static_landmarks[k])].id;
+  }
   lock.unlock();
   if (!suspect) {
     job.pending = true;
@@ -640,6 +737,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     job.corr = std::move(corr);
     job.corr_feature = std::move(corr_feature);
     job.inliers = std::move(sol.inliers);
+    job.static_landmarks = std::move(static_landmarks);
   }
   update_facial_masks(sol.M);
 }

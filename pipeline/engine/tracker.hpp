@@ -20,6 +20,7 @@
 #include "pipeline/engine/cross_view.hpp"
 #include "pipeline/engine/features.hpp"
 #include "pipeline/engine/landmark_db.hpp"
+#include "pipeline/engine/static_scene.hpp"
 #include "pipeline/estimation/pose_solver.hpp"
 
 namespace headtrack {
@@ -52,6 +53,11 @@ struct MapUpdateJob {
   std::vector<estimation::Correspondence> corr;
   std::vector<std::array<int, 2>> corr_feature;
   std::vector<std::uint8_t> inliers;  // per correspondence
+  std::vector<int> static_landmarks;  // found to be static scene: leave the map
+  // The database generation the indices above refer to, and the landmarks' ids to map them
+  // again if an earlier job compacted the database in between.
+  uint64_t db_generation = 0;
+  std::vector<int64_t> corr_ids, static_ids;
 };
 
 struct FaceLandmark {
@@ -133,6 +139,10 @@ class Tracker {
                  const std::vector<estimation::Correspondence>& corr,
                  const std::vector<std::array<int, 2>>& corr_feature,
                  const std::vector<std::uint8_t>& inliers);
+  // Re-solves on the head's correspondences when the solve locked onto static scene.
+  void separate_static_scene(std::vector<estimation::Correspondence>& corr,
+                             std::vector<std::array<int, 2>>& corr_feature,
+                             estimation::PoseSolution& sol, std::vector<int>& static_landmarks);
   void update_facial_masks(const Eigen::Isometry3d& M);
   estimation::PoseSolverOptions solver_options() const;
 
@@ -147,6 +157,7 @@ class Tracker {
   std::vector<FaceLandmark> face_landmarks_;
   mutable std::mutex db_mutex_;  // see estimate_pose()
   LandmarkDatabase db_;
+  StaticScene static_scene_;  // guarded by db_mutex_
   std::atomic<bool> reset_requested_{false};
   std::atomic<uint32_t> reference_id_{0};
   std::vector<History> history_;  // last good poses, newest last (at most 2)

@@ -41,6 +41,25 @@ TEST(LandmarkDatabase, SaveLoadRoundTripAndCompaction) {
   EXPECT_EQ(cv::norm(db.descriptors(), loaded->descriptors(), cv::NORM_INF), 0.0);
 }
 
+TEST(LandmarkDatabase, IndicesFromBeforeACompactionAreMappedThroughIds) {
+  std::mt19937 rng(4);
+  LandmarkDatabase db;
+  for (int i = 0; i < 20; ++i) db.add(Eigen::Vector3d(i, 0, 1), random_descriptors(1, rng), i);
+  const std::vector<int64_t> ids = {db[2].id, db[5].id, db[19].id};
+  const uint64_t generation = db.generation();
+  db.remove(0);
+  db.remove(5);
+  db.compact();
+  EXPECT_NE(db.generation(), generation);
+  std::vector<int> indices;
+  db.remap(ids, indices);
+  ASSERT_EQ(indices.size(), 3u);
+  EXPECT_EQ(indices[0], 1);   // landmark 2 moved down by one
+  EXPECT_EQ(indices[1], -1);  // landmark 5 is gone
+  EXPECT_EQ(indices[2], 17);
+  EXPECT_EQ(db[size_t(indices[2])].X_ref.x(), 19);
+}
+
 TEST(LandmarkDatabase, CorruptFilesAreErrorsNamingTheFile) {
   std::mt19937 rng(4);
   LandmarkDatabase db;
