@@ -24,7 +24,13 @@ std::string format_double(double v) {
 }
 
 std::string range_text(double min, double max) {
-  return "[" + format_double(min) + ", " + format_double(max) + "]";
+  // Appended piece by piece: "[" + std::string&& trips GCC 12's -Wrestrict false positive at -O3.
+  std::string text = "[";
+  text += format_double(min);
+  text += ", ";
+  text += format_double(max);
+  text += "]";
+  return text;
 }
 
 Result<double> parse_number(const YAML::Node& n, const std::string& key, const std::string& where) {
