@@ -357,7 +357,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       ++l.matched;
       l.last_matched_frame = static_cast<int>(frame);
     }
-    // Static-scene test: does the observation fit the landmark left at its reference position
+    // Static-scene test: does the observation fit the landmark left where it was first seen
     // better than moved with the head? Decided only once the two predictions are well apart.
     if (!l.has_static_ref) {
       l.X_static_rig = M * l.X_ref;
