@@ -82,6 +82,8 @@ pose:
   zscore_threshold: 3.5
   # residual limit (late iterations) [px] range [0.1, 50]
   absolute_threshold_px: 2
+  # a pose with fewer inliers than this fraction of the recent median is lost (0 = off) range [0, 1]
+  min_support_fraction: 0.25
   # fewest inliers for a tracked pose range [3, 10000]
   min_inliers: 8
   # RMS reprojection error above which a pose is suspect [px] range [0.01, 50]

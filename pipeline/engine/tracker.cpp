@@ -177,6 +177,7 @@ void Tracker::reset_tracking() {
 
 void Tracker::reset_tracking_locked() {
   history_.clear();
+  recent_inliers_.clear();
   last_good_frame_ = -1;
 }
 
@@ -674,6 +675,24 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
       result.flags |= kFlagInsufficientPoints;
     return;
+  }
+
+  // Support-collapse gate: a pose carried by a small fraction of the inliers of the frames
+  // before is most likely held by what stayed behind (background added while the head moved
+  // slowly) when the head itself jumped away; it is reported lost, not as a wrong pose. The
+  // history takes every solved frame, so a lasting change of view is accepted within ~8 frames.
+  {
+    std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
+    recent_inliers_.push_back(sol.num_inliers);
+    if (recent_inliers_.size() > 15) recent_inliers_.pop_front();
+    if (recent.size() >= 5) {
+      std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
+      const int typical = recent[recent.size() / 2];
+      if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical) {
+        result.flags |= kFlagInsufficientPoints;
+        return;
+      }
+    }
   }
 
   // Pose-jump gate (ancestor: 10 deg / 20 mm per frame), on the displacement of the map's centre

@@ -7,6 +7,7 @@
 #include <array>
 #include <atomic>
 #include <cstdint>
+#include <deque>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -161,6 +162,7 @@ class Tracker {
   std::atomic<bool> reset_requested_{false};
   std::atomic<uint32_t> reference_id_{0};
   std::vector<History> history_;  // last good poses, newest last (at most 2)
+  std::deque<int> recent_inliers_;  // of the last solved frames, for the support-collapse gate
   int64_t last_good_frame_ = -1;
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists

@@ -1,5 +1,6 @@
-// The static scene (head coil, headrest) against the head: the registry of static points, and
-// the tracker following a head that is the smaller of two rigid groups in view.
+// The static scene (head coil, headrest) against the head: the registry of static points, the
+// tracker following a head that is the smaller of two rigid groups in view, and the gate that
+// reports a pose held by a collapsed fraction of its usual support as lost.
 #include <gtest/gtest.h>
 
 #include <random>
@@ -150,6 +151,48 @@ TEST(StaticSceneSeparation, StillHeadKeepsItsWholeMap) {
   }
   // Nothing moved, so nothing could be told apart: every point is still mapped.
   EXPECT_GE(tracker.database().alive_count(), 200u);
+}
+
+// Keeps every n-th feature of each camera (a view mostly covered, or mostly out of the map).
+void thin_out(std::vector<FrameFeatures>& features, int keep_every) {
+  for (auto& f : features) {
+    FrameFeatures t;
+    for (size_t i = 0; i < f.size(); i += size_t(keep_every)) {
+      t.keypoints.push_back(f.keypoints[i]);
+      t.descriptors.push_back(f.descriptors.row(int(i)));
+      t.ideal_px.push_back(f.ideal_px[i]);
+    }
+    f = std::move(t);
+  }
+}
+
+TEST(SupportCollapse, PoseHeldByAFewInliersIsLostUntilTheViewSettles) {
+  Scene scene(150);
+  EngineConfig config;
+  config.masks.volume = "none";
+  Tracker tracker(scene.rig, config);
+  std::mt19937 rng(9);
+  int frame = 0;
+  for (; frame < 10; ++frame) {
+    auto features = scene.observe(Eigen::Isometry3d::Identity(), rng);
+    ASSERT_EQ(tracker.track(frame, frame * 16'666'667LL, features).record.status, PoseStatus::ok);
+  }
+  // Suddenly a tenth of the support: lost, flagged, not a pose.
+  auto few = scene.observe(Eigen::Isometry3d::Identity(), rng);
+  thin_out(few, 10);
+  const auto r = tracker.track(frame, frame * 16'666'667LL, few);
+  ++frame;
+  EXPECT_EQ(r.record.status, PoseStatus::lost);
+  EXPECT_TRUE(r.flags & kFlagInsufficientPoints);
+  // The same reduced view for a while: accepted once it is what the recent frames look like.
+  int first_tracked = -1;
+  for (int k = 0; k < 15 && first_tracked < 0; ++k, ++frame) {
+    auto f = scene.observe(Eigen::Isometry3d::Identity(), rng);
+    thin_out(f, 10);
+    if (tracker.track(frame, frame * 16'666'667LL, f).record.status != PoseStatus::lost) first_tracked = k;
+  }
+  EXPECT_GE(first_tracked, 0);
+  EXPECT_LE(first_tracked, 10);
 }
 
 }  // namespace
