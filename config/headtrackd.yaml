@@ -70,6 +70,8 @@ database:
   static_scene_radius_m: 0.004
   # experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)
   separate_static_motion: false
+  # frames with a larger outlier fraction give a pose but do not update the map range [0, 1]
+  max_update_outlier_fraction: 0.25
   # new landmarks closer than this to a known one are not added [px] range [0, 50]
   new_landmark_min_separation_px: 2
 

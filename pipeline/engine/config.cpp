@@ -37,6 +37,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("database.unreliable_outlier_ratio", &database.unreliable_outlier_ratio, 0, 1, "", "outlier fraction above which a landmark is removed");
   s.add("database.static_scene_radius_m", &database.static_scene_radius_m, 0, 0.05, "m", "no new landmarks this close to a point found to be static scene (coil, headrest); 0 = off");
   s.add("database.separate_static_motion", &database.separate_static_motion, "experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)");
+  s.add("database.max_update_outlier_fraction", &database.max_update_outlier_fraction, 0, 1, "", "frames with a larger outlier fraction give a pose but do not update the map");
   s.add("database.new_landmark_min_separation_px", &database.new_landmark_min_separation_px, 0, 50, "px", "new landmarks closer than this to a known one are not added");
 
   s.add("pose.iterations", &pose.iterations, 1, 100, "", "Gauss-Newton iterations");

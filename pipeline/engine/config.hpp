@@ -52,6 +52,10 @@ struct DatabaseConfig {
   int unreliable_min_matches = 6; // prune landmarks that were outliers in most of >= N matches
   double unreliable_outlier_ratio = 0.5;
   double new_landmark_min_separation_px = 2.0;  // a new landmark must not duplicate a projected one
+  // Frames with more outliers than this still give a pose but do not update the map, so the onset
+  // of non-rigid motion (an eyebrow raise) does not bend it: pet4 laser with events, 300 frames,
+  // 0.71 -> 0.58 mm against the suspect limit alone (pose.suspect_outlier_fraction).
+  double max_update_outlier_fraction = 0.25;
   // Static scene (the rig is fixed to the scanner): landmarks that stay where they were first
   // seen while the head moves leave the map, and no new one is added within this radius of them.
   double static_scene_radius_m = 0.004;

@@ -734,9 +734,12 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   if (history_.size() > 2) history_.erase(history_.begin());
 
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
-  // neither add nor move landmarks. Runs later, in apply_map_update().
+  // and frames with many outliers neither add nor move landmarks. Runs later, in
+  // apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
-  if (!suspect) {
+  const bool updates_map =
+      !suspect && outlier_fraction <= config_.database.max_update_outlier_fraction;
+  if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database
     // before this job runs.
     job.db_generation = db_.generation();
@@ -746,7 +749,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     for (size_t k = 0; k < static_landmarks.size(); ++k) job.static_ids[k] = db_[size_t(static_landmarks[k])].id;
   }
   lock.unlock();
-  if (!suspect) {
+  if (updates_map) {
     job.pending = true;
     job.reference_id = reference_id_.load();
     job.frame = frame;

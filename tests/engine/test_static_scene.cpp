@@ -113,6 +113,9 @@ EngineConfig engine_config() {
   EngineConfig config;
   config.masks.volume = "none";  // the static frame is inside the working volume, like a coil
   config.database.separate_static_motion = true;
+  // The separating frame still has ~30 % outliers (the rest of the static frame); it must update
+  // the map, which is what removes the static landmarks.
+  config.database.max_update_outlier_fraction = 0.4;
   return config;
 }
 
