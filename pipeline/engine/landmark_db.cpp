@@ -28,6 +28,14 @@ int LandmarkDatabase::add(const Eigen::Vector3d& X_ref, const cv::Mat& descripto
   return index;
 }
 
+int LandmarkDatabase::add(const Eigen::Vector3d& X_ref, const cv::Mat& descriptor_rows, int frame,
+                          const Eigen::Vector3d& X_rig) {
+  const int index = add(X_ref, descriptor_rows, frame);
+  landmarks_[size_t(index)].X_static_rig = X_rig;
+  landmarks_[size_t(index)].has_static_ref = true;
+  return index;
+}
+
 void LandmarkDatabase::remove(int index) {
   if (landmarks_[index].alive) {
     landmarks_[index].alive = false;

@@ -39,7 +39,11 @@ class LandmarkDatabase {
  public:
   explicit LandmarkDatabase(int descriptor_dims = 128) : dims_(descriptor_dims) {}
 
-  // Adds a landmark with 1..n descriptor rows (CV_32F, dims columns). Returns its index.
+  // Adds a landmark with 1..n descriptor rows (CV_32F, dims columns), seen now at X_rig (its
+  // static-scene hypothesis, Landmark::X_static_rig). Returns its index.
+  int add(const Eigen::Vector3d& X_ref, const cv::Mat& descriptor_rows, int frame,
+          const Eigen::Vector3d& X_rig);
+  // The same for a landmark with no sighting in this session (a loaded map).
   int add(const Eigen::Vector3d& X_ref, const cv::Mat& descriptor_rows, int frame);
   void remove(int index);  // marks dead; compact() reclaims
   // Removes dead landmarks and renumbers; invalidates indices (generation() changes).

@@ -315,9 +315,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {
-    const int li = db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame));
-    db_[size_t(li)].X_static_rig = t->X_rig;
-    db_[size_t(li)].has_static_ref = true;
+    db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame), t->X_rig);
     sum += t->X_rig;
   }
   map_centroid_ref_ = sum / double(keep.size());
@@ -403,8 +401,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     Landmark& l = db_[li];
     if (!l.alive || !counted[li]) continue;
     if (l.static_votes >= 2 && l.static_votes > l.moving_votes) {
-      static_scene_.add(l.X_static_rig);
-      db_.remove(static_cast<int>(li));
+      remove_as_static(static_cast<int>(li));
       continue;
     }
     if (l.matched >= dbc.unreliable_min_matches &&
@@ -443,9 +440,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
       if (near) continue;
-      const int li = db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame));
-      db_[size_t(li)].X_static_rig = tr.X_rig;
-      db_[size_t(li)].has_static_ref = true;
+      db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame), tr.X_rig);
       ++added;
     }
   }
@@ -466,6 +461,11 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
   }
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
   return added;
+}
+
+void Tracker::remove_as_static(int index) {
+  static_scene_.add(db_[size_t(index)].X_static_rig);
+  db_.remove(index);
 }
 
 void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& corr,
@@ -558,11 +558,8 @@ int Tracker::apply_map_update(MapUpdateJob& job) {
     for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
     db_.remap(job.static_ids, job.static_landmarks);
   }
-  for (const int li : job.static_landmarks) {
-    if (li < 0 || size_t(li) >= db_.size() || !db_[size_t(li)].alive) continue;
-    static_scene_.add(db_[size_t(li)].X_static_rig);
-    db_.remove(li);
-  }
+  for (const int li : job.static_landmarks)
+    if (li >= 0 && size_t(li) < db_.size() && db_[size_t(li)].alive) remove_as_static(li);
   return update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature,
                     job.inliers);
 }

@@ -2,6 +2,9 @@
 // names more than geometry.
 #pragma once
 
+#include <Eigen/Geometry>
+#include <array>
+#include <cmath>
 #include <string>
 
 #include "pipeline/core/camera.hpp"
@@ -24,6 +27,24 @@ inline Rig make_rig(int cameras, int width, int height, double rate_hz, double f
     rig.cameras.push_back(m);
   }
   return rig;
+}
+
+// A 640x480 camera (f = 600 px) at `centre`, turned by yaw_deg about the rig's y axis: two of
+// them with opposite yaws make a converging stereo pair.
+inline CameraModel yawed_camera(const std::string& name, double yaw_deg, const Eigen::Vector3d& centre,
+                                const std::array<double, 4>& distortion = {0, 0, 0, 0}) {
+  CameraModel c;
+  c.name = name;
+  c.width = 640;
+  c.height = 480;
+  c.fu = c.fv = 600;
+  c.cu = 320;
+  c.cv = 240;
+  c.distortion = distortion;
+  c.T_rig_cam.linear() =
+      Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
+  c.T_rig_cam.translation() = centre;
+  return c;
 }
 
 }  // namespace headtrack::test

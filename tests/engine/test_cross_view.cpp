@@ -5,27 +5,16 @@
 #include <random>
 
 #include "pipeline/engine/cross_view.hpp"
+#include "tests/common/test_rig.hpp"
 
 namespace headtrack {
 namespace {
 
-CameraModel camera(const std::string& name, double yaw_deg, const Eigen::Vector3d& centre) {
-  CameraModel c;
-  c.name = name;
-  c.width = 640;
-  c.height = 480;
-  c.fu = c.fv = 600;
-  c.cu = 320;
-  c.cv = 240;
-  c.distortion = {-0.1, 0.01, 0.0005, -0.0003};
-  c.T_rig_cam.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  c.T_rig_cam.translation() = centre;
-  return c;
-}
-
 TEST(CrossViewMatcher, TriangulatesTrueMatchesAndRejectsOffEpipolarDecoys) {
   Rig rig;
-  rig.cameras = {camera("cam0", 6, {-0.03, 0, 0}), camera("cam1", -6, {0.03, 0, 0})};
+  const std::array<double, 4> distortion{-0.1, 0.01, 0.0005, -0.0003};
+  rig.cameras = {test::yawed_camera("cam0", 6, {-0.03, 0, 0}, distortion),
+                 test::yawed_camera("cam1", -6, {0.03, 0, 0}, distortion)};
   CrossViewConfig config;
   CrossViewMatcher matcher(rig, config);
   ASSERT_EQ(matcher.pairs().size(), 1u);

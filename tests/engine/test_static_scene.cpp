@@ -7,6 +7,7 @@
 
 #include "pipeline/engine/static_scene.hpp"
 #include "pipeline/engine/tracker.hpp"
+#include "tests/common/test_rig.hpp"
 
 namespace headtrack {
 namespace {
@@ -26,19 +27,6 @@ TEST(StaticScene, FindsPointsWithinItsRadiusOnly) {
   EXPECT_FALSE(s.contains({0.10, -0.02, 0.30}));
 }
 
-CameraModel camera(const std::string& name, double yaw_deg, const Eigen::Vector3d& centre) {
-  CameraModel c;
-  c.name = name;
-  c.width = 640;
-  c.height = 480;
-  c.fu = c.fv = 600;
-  c.cu = 320;
-  c.cv = 240;
-  c.T_rig_cam.linear() = Eigen::AngleAxisd(yaw_deg * M_PI / 180, Eigen::Vector3d::UnitY()).toRotationMatrix();
-  c.T_rig_cam.translation() = centre;
-  return c;
-}
-
 struct Point {
   Eigen::Vector3d X;
   cv::Mat descriptor;
@@ -51,7 +39,8 @@ struct Scene {
   Rig rig;
   std::vector<Point> points;
   explicit Scene(int static_points) {
-    rig.cameras = {camera("cam0", 12, {-0.025, 0, 0}), camera("cam1", -12, {0.025, 0, 0})};
+    rig.cameras = {test::yawed_camera("cam0", 12, {-0.025, 0, 0}),
+                   test::yawed_camera("cam1", -12, {0.025, 0, 0})};
     std::mt19937 rng(11);
     std::uniform_real_distribution<double> u(-1, 1);
     std::normal_distribution<float> n;
