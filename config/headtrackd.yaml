@@ -102,6 +102,20 @@ pose:
   ransac_iterations: 400
   # JtJ condition number above which a pose is ill-conditioned range [10, 1e+16]
   max_condition: 100000000
+  # place matched keypoints by aligning each landmark's image template from the frame that defined it (less jitter than SIFT positions)
+  patch_refinement: true
+  # template radius: (2r+1)^2 pixels [px] range [2, 20]
+  patch_radius_px: 7
+  # largest correction of a detected position [px] range [1, 10]
+  patch_search_px: 3
+  # Gaussian pre-filter before sampling patches (0 = none) [px] range [0, 5]
+  patch_blur_sigma: 0
+  # template alignments with a lower correlation keep the detected position range [-1, 1]
+  patch_min_zncc: 0.5
+  # template alignments with a larger predicted uncertainty keep the detected position [px] range [0.01, 10]
+  patch_max_sigma_px: 0.3
+  # a template is used up to this head rotation since it was taken [deg] range [0, 180]
+  patch_max_rotation_deg: 5
 
 engine:
   # worker threads for detection (0 = one per core) range [0, 64]

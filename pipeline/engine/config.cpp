@@ -54,6 +54,14 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.ransac_iterations", &pose.ransac_iterations, 10, 100000, "", "RANSAC hypotheses for relocalisation");
   s.add("pose.max_condition", &pose.max_condition, 10, 1e16, "", "JtJ condition number above which a pose is ill-conditioned");
 
+  s.add("pose.patch_refinement", &pose.patch_refinement, "place matched keypoints by aligning each landmark's image template from the frame that defined it (less jitter than SIFT positions)");
+  s.add("pose.patch_radius_px", &pose.patch_radius_px, 2, 20, "px", "template radius: (2r+1)^2 pixels");
+  s.add("pose.patch_search_px", &pose.patch_search_px, 1, 10, "px", "largest correction of a detected position");
+  s.add("pose.patch_blur_sigma", &pose.patch_blur_sigma, 0, 5, "px", "Gaussian pre-filter before sampling patches (0 = none)");
+  s.add("pose.patch_min_zncc", &pose.patch_min_zncc, -1, 1, "", "template alignments with a lower correlation keep the detected position");
+  s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
+  s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");
+
   s.add("engine.threads", &threads, 0, 64, "", "worker threads for detection (0 = one per core)");
 }
 

@@ -79,6 +79,15 @@ struct PoseConfig {
   double ransac_threshold_px = 3.0;
   int ransac_iterations = 400;
   double max_condition = 1e8;        // JtJ condition number above: ill-conditioned
+  // Photometric refinement of matched keypoints (pipeline/engine/patch_refine.hpp): observations
+  // placed by aligning the landmark's template from the frame that defined it.
+  bool patch_refinement = true;
+  int patch_radius_px = 7;           // template (2r+1)^2
+  int patch_search_px = 3;           // largest correction of a SIFT position
+  double patch_blur_sigma = 0;       // pre-filter before sampling patches
+  double patch_min_zncc = 0.5;       // alignment accepted above this correlation
+  double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
+  double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions
 };
 
 struct EngineConfig {

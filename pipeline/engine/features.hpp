@@ -17,6 +17,7 @@ struct FrameFeatures {
   std::vector<cv::KeyPoint> keypoints;     // distorted pixel coordinates, as detected
   cv::Mat descriptors;                     // N x D CV_32F, rows L2-normalised
   std::vector<Eigen::Vector2d> ideal_px;   // undistorted pinhole pixels (geometry uses these)
+  cv::Mat patches;  // one row of image patch per keypoint (patch_refine.hpp), or empty
 
   size_t size() const { return keypoints.size(); }
 };

@@ -3,6 +3,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 #include <cstdint>
 #include <filesystem>
 #include <memory>
@@ -31,6 +32,19 @@ struct Landmark {
   // takes it from its first sighting.
   Eigen::Vector3d X_static_rig = Eigen::Vector3d::Zero();
   bool has_static_ref = false;
+  // Image templates around its keypoint (patch_refine.hpp), per camera, from the frame that
+  // defined the landmark or its first match in that camera. Not saved.
+  struct Template {
+    int camera = -1;
+    Eigen::Quaterniond q_M = Eigen::Quaterniond::Identity();  // head rotation when taken
+    std::vector<uint8_t> pixels;
+  };
+  std::vector<Template> templates;
+  const Template* template_for(int camera) const {
+    for (const auto& t : templates)
+      if (t.camera == camera) return &t;
+    return nullptr;
+  }
   bool alive = true;
   int desc_begin = 0, desc_count = 0;  // rows in LandmarkDatabase::descriptors()
 };

@@ -56,6 +56,9 @@ Tracker::Tracker(Rig rig, EngineConfig config)
   facial_masks_.resize(n);
   static_masks_ = build_static_masks(config_.masks.strip_px, config_.masks.image_dir);
   static_scene_ = StaticScene(config_.database.static_scene_radius_m);
+  patch_geometry_.template_radius = config_.pose.patch_radius_px;
+  patch_geometry_.search_px = config_.pose.patch_search_px;
+  patch_geometry_.blur_sigma = config_.pose.patch_blur_sigma;
   volume_radius_m_ = config_.masks.volume_radius_m;
   if (config_.masks.volume == "auto") {
     volume_center_rig_ = convergence_point(rig_);
@@ -154,6 +157,49 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
   if (image.empty()) return;
   detectors_[size_t(camera)]->detect(image, mask_for(camera), out);
   compute_ideal_pixels(rig_.cameras[size_t(camera)], out);
+  if (config_.pose.patch_refinement) {
+    std::vector<cv::Point2f> points(out.keypoints.size());
+    for (size_t i = 0; i < points.size(); ++i) points[i] = out.keypoints[i].pt;
+    extract_patches(image, points, patch_geometry_, out.patches);
+  }
+}
+
+void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
+                           const Eigen::Isometry3d& M) const {
+  if (!config_.pose.patch_refinement || f.patches.rows <= feature || l.template_for(camera)) return;
+  Landmark::Template t;
+  t.camera = camera;
+  t.q_M = Eigen::Quaterniond(M.linear()).normalized();
+  t.pixels = template_of(f.patches.ptr(feature), patch_geometry_);
+  l.templates.push_back(std::move(t));
+}
+
+int Tracker::refine_observations(const std::vector<FrameFeatures>& features,
+                                 const Eigen::Isometry3d& M,
+                                 std::vector<estimation::Correspondence>& corr,
+                                 const std::vector<std::array<int, 2>>& corr_feature) const {
+  if (!config_.pose.patch_refinement) return 0;
+  const Eigen::Quaterniond q(M.linear());
+  const double max_angle = config_.pose.patch_max_rotation_deg * M_PI / 180.0;
+  int moved = 0;
+  for (size_t k = 0; k < corr.size(); ++k) {
+    const auto [c, fi] = corr_feature[k];
+    const FrameFeatures& f = features[size_t(c)];
+    const Landmark::Template* t = db_[size_t(corr[k].landmark_id)].template_for(c);
+    if (!t || f.patches.rows <= fi) continue;
+    // Beyond a few degrees the template's perspective no longer matches: translation-only
+    // alignment would be biased, the detector is not.
+    if (t->q_M.angularDistance(q) > max_angle) continue;
+    const PatchAlignment a = align_template(t->pixels.data(), f.patches.ptr(fi), patch_geometry_,
+                                            config_.pose.patch_min_zncc, config_.pose.patch_max_sigma_px);
+    if (!a.ok) continue;
+    const auto& kp = f.keypoints[size_t(fi)].pt;
+    const auto& cam = rig_.cameras[size_t(c)];
+    corr[k].ideal_px = cam.normalized_to_ideal_pixel(
+        cam.pixel_to_normalized(Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y())));
+    ++moved;
+  }
+  return moved;
 }
 
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
@@ -315,7 +361,10 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {
-    db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame), t->X_rig);
+    const int li = db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame), t->X_rig);
+    for (int v = 0; v < t->num_views; ++v)
+      add_template(db_[size_t(li)], t->camera[size_t(v)], features[size_t(t->camera[size_t(v)])],
+                   t->feature[size_t(v)], Eigen::Isometry3d::Identity());
     sum += t->X_rig;
   }
   map_centroid_ref_ = sum / double(keep.size());
@@ -380,12 +429,17 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       }
     }
     if (!inliers[k]) continue;
+    add_template(l, c, features[size_t(c)], f, M);
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
       ++l.inliers;
       // Auto-update (Kyme 2018 §2.3.3.2): refresh the position from this frame's
       // triangulation, as a running mean that keeps following slow changes.
-      if (dbc.auto_update && t >= 0) {
+      // Not for a landmark placed by its templates: their centres and its position come from
+      // the same detections and agree, while a refresh would move it with this frame's pose
+      // error (pet4 clinical 60 frames: 0.22 mm with the refresh, 0.10 mm without).
+      const bool pinned = config_.pose.patch_refinement && l.templates.size() >= 2;
+      if (dbc.auto_update && t >= 0 && !pinned) {
         const Eigen::Vector3d X_new = M_inv * tracks[size_t(t)].X_rig;
         const double w = 1.0 / std::min(l.observations + 1, 30);
         l.X_ref += w * (X_new - l.X_ref);
@@ -440,7 +494,10 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
       if (near) continue;
-      db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame), tr.X_rig);
+      const int li = db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame), tr.X_rig);
+      for (int v = 0; v < tr.num_views; ++v)
+        add_template(db_[size_t(li)], tr.camera[size_t(v)], features[size_t(tr.camera[size_t(v)])],
+                     tr.feature[size_t(v)], M);
       ++added;
     }
   }
@@ -651,6 +708,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     std::vector<estimation::Correspondence> corr2;
     std::vector<std::array<int, 2>> corr_feature2;
     guided_match(features, sol.M, 2.0 * config_.pose.absolute_threshold_px, corr2, corr_feature2);
+    // Placed by template alignment where it can be (patch_refine.hpp).
+    refine_observations(features, sol.M, corr2, corr_feature2);
     estimation::PoseSolution sol2;
     if (corr2.size() >= 3) {
       estimation::solve_pose(cameras_, corr2, sol.M, opts, workspace_, sol2);

@@ -21,6 +21,7 @@
 #include "pipeline/engine/cross_view.hpp"
 #include "pipeline/engine/features.hpp"
 #include "pipeline/engine/landmark_db.hpp"
+#include "pipeline/engine/patch_refine.hpp"
 #include "pipeline/engine/static_scene.hpp"
 #include "pipeline/estimation/pose_solver.hpp"
 
@@ -147,6 +148,14 @@ class Tracker {
                              std::vector<std::array<int, 2>>& corr_feature,
                              estimation::PoseSolution& sol, std::vector<int>& static_landmarks);
   void update_facial_masks(const Eigen::Isometry3d& M);
+  // Patch refinement (patch_refine.hpp): moves each correspondence whose landmark has a usable
+  // template to where the template aligns; returns how many moved.
+  int refine_observations(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                          std::vector<estimation::Correspondence>& corr,
+                          const std::vector<std::array<int, 2>>& corr_feature) const;
+  // Keeps the patch of (camera, feature) as the landmark's template for that camera, if it has none.
+  void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
+                    const Eigen::Isometry3d& M) const;
   estimation::PoseSolverOptions solver_options() const;
 
   Rig rig_;
@@ -171,6 +180,7 @@ class Tracker {
   double volume_radius_m_ = 0.15;
   Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
   estimation::PoseWorkspace workspace_;
+  PatchGeometry patch_geometry_;
 };
 
 }  // namespace headtrack

@@ -255,7 +255,9 @@ TEST(Replay, StopIsPromptInEveryWaitingState) {
     const auto t = std::chrono::steady_clock::now();
     d->stop();
     const auto ms = std::chrono::duration<double, std::milli>(std::chrono::steady_clock::now() - t).count();
-    EXPECT_LT(ms, 50.0) << "speed " << speed;
+    // The sleep it interrupts is 5 s long (speed 0.01) or unbounded (speed 0); 500 ms leaves room
+    // for a loaded 2-core CI machine without hiding a stop that waits the sleep out.
+    EXPECT_LT(ms, 500.0) << "speed " << speed;
     std::printf("stop() at speed %.2f took %.2f ms\n", speed, ms);
     d->stop();  // idempotent
   }

@@ -1,0 +1,135 @@
+// Template alignment (pipeline/engine/patch_refine.hpp): recovers known sub-pixel shifts of a
+// low-contrast texture, is more precise than the sensor noise would let a detection be, and
+// refuses what it cannot align (flat patches, a different texture, shifts beyond its window).
+#include <gtest/gtest.h>
+
+#include <cmath>
+#include <opencv2/imgproc.hpp>
+#include <random>
+
+#include "pipeline/engine/patch_refine.hpp"
+
+namespace headtrack {
+namespace {
+
+// Skin-like texture that can be moved by any sub-pixel amount exactly: a sum of random
+// sinusoids (wavelengths 4-16 px) of `contrast_dn` standard deviation around grey 128, rendered
+// shifted by (dx, dy) with Gaussian sensor noise, as 8-bit.
+struct Texture {
+  std::vector<double> kx, ky, phase;
+  explicit Texture(uint32_t seed) {
+    std::mt19937 rng(seed);
+    std::uniform_real_distribution<double> wavelength(4.0, 16.0), angle(0, 2 * M_PI);
+    for (int i = 0; i < 40; ++i) {
+      const double k = 2 * M_PI / wavelength(rng), th = angle(rng);
+      kx.push_back(k * std::cos(th));
+      ky.push_back(k * std::sin(th));
+      phase.push_back(angle(rng));
+    }
+  }
+  cv::Mat render(double dx, double dy, double contrast_dn, double noise_dn = 0, uint32_t noise_seed = 0) const {
+    cv::Mat m(128, 128, CV_32F);
+    const double amplitude = contrast_dn * std::sqrt(2.0 / double(kx.size()));
+    for (int y = 0; y < m.rows; ++y)
+      for (int x = 0; x < m.cols; ++x) {
+        double v = 0;
+        for (size_t i = 0; i < kx.size(); ++i) v += std::sin(kx[i] * (x - dx) + ky[i] * (y - dy) + phase[i]);
+        m.at<float>(y, x) = static_cast<float>(128 + amplitude * v);
+      }
+    if (noise_dn > 0) {
+      cv::Mat n(m.size(), CV_32F);
+      cv::RNG rng(noise_seed);
+      rng.fill(n, cv::RNG::NORMAL, 0, noise_dn);
+      m += n;
+    }
+    cv::Mat u8;
+    m.convertTo(u8, CV_8U);
+    return u8;
+  }
+};
+
+PatchAlignment align(const cv::Mat& ref, const cv::Mat& cur, cv::Point2f at, const PatchGeometry& g,
+                     double min_zncc = 0.5, double max_sigma = 0.3) {
+  cv::Mat ref_patch, cur_patch;
+  extract_patches(ref, {at}, g, ref_patch);
+  extract_patches(cur, {at}, g, cur_patch);
+  const auto templ = template_of(ref_patch.ptr(0), g);
+  return align_template(templ.data(), cur_patch.ptr(0), g, min_zncc, max_sigma);
+}
+
+TEST(PatchRefine, RecoversSubPixelShiftsOfLowContrastTexture) {
+  const PatchGeometry g;  // 15 x 15 template, +-3 px
+  const Texture tex(1);
+  const cv::Mat ref = tex.render(0, 0, 8.0);
+  for (const auto& [dx, dy] : std::vector<std::pair<double, double>>{{0.3, -0.2}, {1.7, 0.4}, {-2.2, -1.1}, {0, 0}}) {
+    const cv::Mat cur = tex.render(dx, dy, 8.0);
+    const PatchAlignment a = align(ref, cur, {64.3f, 63.6f}, g);
+    ASSERT_TRUE(a.ok) << dx << "," << dy << " failure " << int(a.failure);
+    // Bilinear resampling of 8-bit pixels leaves a few hundredths of a pixel.
+    EXPECT_NEAR(a.offset.x(), dx, 0.05) << dy;
+    EXPECT_NEAR(a.offset.y(), dy, 0.05) << dx;
+    EXPECT_GT(a.zncc, 0.95);
+  }
+}
+
+TEST(PatchRefine, NoiseCostsAFractionOfAPixelAndTheUncertaintyIsPredicted) {
+  // 6 DN of texture under the simulator's sensor noise (about 2.7 DN at mid grey): both the
+  // template and the new patch are noisy, as in tracking.
+  const PatchGeometry g;
+  const Texture tex(2);
+  double sum2 = 0, predicted2 = 0;
+  int n = 0;
+  for (uint32_t trial = 0; trial < 40; ++trial) {
+    const cv::Mat ref = tex.render(0, 0, 6.0, 2.7, 100 + trial);
+    const cv::Mat cur = tex.render(0.5, -0.25, 6.0, 2.7, 200 + trial);
+    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, g);
+    if (!a.ok) continue;
+    sum2 += (a.offset - Eigen::Vector2d(0.5, -0.25)).squaredNorm() / 2;
+    predicted2 += a.sigma_px * a.sigma_px;
+    ++n;
+  }
+  ASSERT_GE(n, 36);
+  const double rms = std::sqrt(sum2 / n), predicted = std::sqrt(predicted2 / n);
+  EXPECT_LT(rms, 0.2);  // the detector's own positions scatter by ~0.5-1 px on such texture
+  // sigma_px (larger axis, from the residual) tracks the error within a factor of 2-3: the
+  // interpolation correlates neighbouring residuals, so it reads low.
+  EXPECT_GT(predicted, 0.4 * rms);
+  EXPECT_LT(predicted, 3.0 * rms);
+  std::printf("noisy alignment: %.3f px rms per axis, predicted %.3f px (%d trials)\n", rms, predicted, n);
+}
+
+TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {
+  const PatchGeometry g;
+  const Texture tex(3);
+  const cv::Mat ref = tex.render(0, 0, 8.0);
+  // Flat: nothing to align.
+  const cv::Mat flat(128, 128, CV_8U, cv::Scalar(128));
+  EXPECT_FALSE(align(flat, flat, {64.f, 64.f}, g).ok);
+  // A different texture: low correlation (or no convergence).
+  EXPECT_FALSE(align(ref, Texture(4).render(0, 0, 8.0), {64.f, 64.f}, g).ok);
+  // Beyond the search window the true shift cannot be reached.
+  const PatchAlignment far = align(ref, tex.render(4.5, 0, 8.0), {64.f, 64.f}, g);
+  EXPECT_FALSE(far.ok && std::abs(far.offset.x() - 4.5) < 0.1);
+  // At the image border there is no patch: all zeros, refused as flat.
+  cv::Mat border;
+  extract_patches(ref, {cv::Point2f(3.f, 64.f)}, g, border);
+  EXPECT_EQ(cv::countNonZero(border), 0);
+}
+
+TEST(PatchRefine, PreFilterLeavesTheCallersImageAlone) {
+  PatchGeometry g;
+  g.blur_sigma = 1.0;
+  const Texture tex(5);
+  const cv::Mat image = tex.render(0, 0, 8.0), copy = image.clone();
+  cv::Mat patches;
+  extract_patches(image, {cv::Point2f(64.f, 64.f)}, g, patches);
+  EXPECT_EQ(cv::norm(image, copy, cv::NORM_INF), 0.0);
+  // And the blurred patches still align a shift.
+  const PatchAlignment a = align(image, tex.render(0.6, 0.3, 8.0), {64.f, 64.f}, g);
+  ASSERT_TRUE(a.ok);
+  EXPECT_NEAR(a.offset.x(), 0.6, 0.05);
+  EXPECT_NEAR(a.offset.y(), 0.3, 0.05);
+}
+
+}  // namespace
+}  // namespace headtrack
