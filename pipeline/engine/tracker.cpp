@@ -525,6 +525,20 @@ void Tracker::remove_as_static(int index) {
   db_.remove(index);
 }
 
+int Tracker::static_inliers(const std::vector<estimation::Correspondence>& corr,
+                            const std::vector<std::uint8_t>& inliers) const {
+  int n = 0;
+  for (size_t k = 0; k < corr.size() && k < inliers.size(); ++k) {
+    if (!inliers[k]) continue;
+    const Landmark& l = db_[size_t(corr[k].landmark_id)];
+    if (!l.has_static_ref) continue;
+    const auto& pc = cameras_[size_t(corr[k].camera)];
+    const Eigen::Vector3d p = pc.to_cam(l.X_static_rig);
+    if (p.z() > 1e-6 && (pc.project(p) - corr[k].ideal_px).norm() < 1.0) ++n;
+  }
+  return n;
+}
+
 void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& corr,
                                     std::vector<std::array<int, 2>>& corr_feature,
                                     estimation::PoseSolution& sol, std::vector<int>& static_landmarks) {
@@ -735,8 +749,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   // Support-collapse gate: a pose carried by a small fraction of the inliers of the frames
   // before is most likely held by what stayed behind (background added while the head moved
-  // slowly) when the head itself jumped away; it is reported lost, not as a wrong pose. The
-  // history takes every solved frame, so a lasting change of view is accepted within ~8 frames.
+  // slowly) when the head itself jumped away; it is reported lost, not as a wrong pose. Only
+  // when most of that support is still where it was first seen, though: a relocalised head in a
+  // new view (leave-pair: 50 deg turned, one camera left) is small support that moved, and is
+  // right. The history takes every solved frame, so a lasting change of view is accepted within
+  // ~8 frames in any case.
   {
     std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
     recent_inliers_.push_back(sol.num_inliers);
@@ -744,7 +761,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     if (recent.size() >= 5) {
       std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
       const int typical = recent[recent.size() / 2];
-      if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical) {
+      if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical &&
+          2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
         result.flags |= kFlagInsufficientPoints;
         return;
       }

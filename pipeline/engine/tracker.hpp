@@ -143,6 +143,9 @@ class Tracker {
                  const std::vector<std::uint8_t>& inliers);
   // Drops a landmark found to be static scene and registers where it is.
   void remove_as_static(int index);
+  // Inliers whose landmark is still where it was first seen (within 1 px): static-scene support.
+  int static_inliers(const std::vector<estimation::Correspondence>& corr,
+                     const std::vector<std::uint8_t>& inliers) const;
   // Re-solves on the head's correspondences when the solve locked onto static scene.
   void separate_static_scene(std::vector<estimation::Correspondence>& corr,
                              std::vector<std::array<int, 2>>& corr_feature,
