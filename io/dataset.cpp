@@ -305,6 +305,38 @@ Result<std::vector<PoseSample>> load_euroc_body_groundtruth_csv(const fs::path& 
   return load_pose_rows(file, true);
 }
 
+Result<std::vector<PoseSample>> load_tum_body_groundtruth_txt(const fs::path& file) {
+  std::ifstream in(file);
+  if (!in) return make_error(file.string() + ": cannot open");
+  std::vector<PoseSample> out;
+  std::string line;
+  for (int line_no = 1; std::getline(in, line); ++line_no) {
+    const auto first = line.find_first_not_of(" \t\r");
+    if (first == std::string::npos || line[first] == '#') continue;
+    const std::string where = file.string() + ":" + std::to_string(line_no) + ": ";
+    std::istringstream fields(line);
+    double v[8];
+    for (double& x : v) {
+      if (!(fields >> x) || !std::isfinite(x))
+        return make_error(where + "expected 8 numbers 'timestamp tx ty tz qx qy qz qw' (seconds, metres)");
+    }
+    std::string extra;
+    if (fields >> extra) return make_error(where + "more than 8 fields ('" + extra + "')");
+    // Seconds to integer nanoseconds: a double holds these to ~0.2 us, far below a frame.
+    const int64_t t_ns = std::llround(v[0] * 1e9);
+    if (!out.empty() && t_ns <= out.back().t_ns)
+      return make_error(where + "timestamp " + std::to_string(v[0]) + " s is not after the previous row's");
+    const Eigen::Quaterniond q(v[7], v[4], v[5], v[6]);  // qw is last in this layout
+    if (!(q.norm() > 1e-6)) return make_error(where + "quaternion has zero norm");
+    PoseSample s;
+    s.t_ns = t_ns;
+    s.T_rig_head = make_isometry(q, Eigen::Vector3d(v[1], v[2], v[3])).inverse();
+    out.push_back(s);
+  }
+  if (out.empty()) return make_error(file.string() + ": no pose rows");
+  return out;
+}
+
 Result<void> save_pose_groundtruth_csv(const fs::path& file, const std::vector<PoseSample>& poses) {
   std::string text = "#timestamp [ns],p_x [m],p_y [m],p_z [m],q_w [],q_x [],q_y [],q_z []\n";
   for (size_t i = 0; i < poses.size(); ++i) {

@@ -105,6 +105,11 @@ Result<void> save_pose_groundtruth_csv(const std::filesystem::path& file,
 // as the rig: T_rig_head = T_W_B^-1.
 Result<std::vector<PoseSample>> load_euroc_body_groundtruth_csv(const std::filesystem::path& file);
 
+// The same body trajectory in the TUM RGB-D text layout ("timestamp tx ty tz qx qy qz qw",
+// seconds, whitespace-separated, '#' comments), as OpenVINS ships the original EuRoC Vicon
+// ground truth (V1_01_easy_original.txt). T_rig_head = T_W_B^-1.
+Result<std::vector<PoseSample>> load_tum_body_groundtruth_txt(const std::filesystem::path& file);
+
 // Brain/eval point cloud: "#x [m],y [m],z [m]" in the head frame.
 Result<std::vector<Eigen::Vector3d>> load_points_csv(const std::filesystem::path& file);
 Result<void> save_points_csv(const std::filesystem::path& file,

@@ -3,9 +3,12 @@
 #include <gtest/gtest.h>
 
 #include <cstdlib>
+#include <optional>
 
 #include "tests/common/test_data.hpp"
+#include "io/dataset.hpp"
 #include "tools/eval/inputs.hpp"
+#include "tools/eval/metrics.hpp"
 #include "tools/process/offline_runner.hpp"
 
 namespace headtrack {
@@ -39,19 +42,57 @@ Outcome render_and_track(const std::string& name, const std::string& sim_args) {
 }
 
 TEST(TrackingIntegration, Pet4Clinical) {
-  // Measured 0.085 mm over 20 frames (issue 3 target for pet4 clinical: 0.20 mm).
+  // Measured 0.045 mm over these 12 frames, 0.052 mm over 20 (issue 3 target for pet4
+  // clinical: 0.20 mm; the bound keeps a margin).
   const auto o = render_and_track("pet4-clin", "--rig pet4 --motion clinical --frames 12 --seed 3");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 0.20);
+  EXPECT_LT(o.rmse_mm, 0.10);
 }
 
 TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
   // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Regression guard at
-  // the current accuracy (0.39 mm measured over 44 frames); the 0.10 mm target of issue 3 is not
-  // reached yet, and the bare default forehead still locks onto the head coil (see issue 3 note).
+  // the current accuracy (0.28 mm measured over these 30 frames, 0.15 mm over 44); the 0.10 mm
+  // target of issue 3 is not reached yet, nor on the bare default forehead (issue 3 note).
   const auto o = render_and_track("mri2-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5 --skin-detail 0.6");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 1.0);
+  EXPECT_LT(o.rmse_mm, 0.5);
+}
+
+TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
+  // The real EuRoC V1_01 snippet as it is (issue 3: >= 95 % tracked, errors well below a constant
+  // identity pose). Judged against the original Vicon ground truth: the OpenVINS re-estimate
+  // (V1_01_easy.csv) disagrees with it by about as much as the camera moves in these 4.7 s
+  // (identity: 1.5 mm against one, 2.8 mm against the other), see the issue 3 note.
+  const char* kEuroc = "euroc_v1_01_easy_micro";
+  HEADTRACK_REQUIRE_SHARED(kEuroc);
+  const auto root = test::shared_data_dir() / kEuroc;
+  auto dataset = load_dataset(root);
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  auto summary = run_offline(*dataset, EngineConfig{}, OfflineOptions{});
+  ASSERT_TRUE(summary.ok());
+  std::vector<PoseRecord> poses, identity;
+  for (const auto& r : summary->results) {
+    poses.push_back(r.record);
+    PoseRecord still = r.record;
+    still.status = PoseStatus::ok;
+    still.q = Eigen::Quaterniond::Identity();
+    still.t_mm = Eigen::Vector3d::Zero();
+    identity.push_back(still);
+  }
+  auto gt = load_tum_body_groundtruth_txt(root / "groundtruth_openvins" / "V1_01_easy_original.txt");
+  ASSERT_TRUE(gt.ok()) << gt.error().message;
+  const auto cloud = eval::choose_cloud(&*dataset, std::nullopt);
+  eval::EvalOptions options;
+  options.cloud_frame = cloud.frame;
+  for (const FrameSet& fs : dataset->frame_sets) options.expected_t_ns.push_back(fs.t_ns);
+  auto tracked = eval::evaluate(*gt, poses, cloud.points, options);
+  auto still = eval::evaluate(*gt, identity, cloud.points, options);
+  ASSERT_TRUE(tracked.ok() && still.ok());
+  ASSERT_TRUE(tracked->rmse_global_mm && still->rmse_global_mm);
+  std::printf("EuRoC: %.3f mm (identity %.3f mm), %.1f %% tracked\n", *tracked->rmse_global_mm,
+              *still->rmse_global_mm, 100 * tracked->tracked_fraction);
+  EXPECT_GE(tracked->tracked_fraction, 0.95);
+  EXPECT_LT(*tracked->rmse_global_mm, 0.6 * *still->rmse_global_mm);  // measured 1.09 against 2.85 mm
 }
 
 }  // namespace

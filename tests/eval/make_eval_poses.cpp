@@ -36,9 +36,9 @@ int main(int argc, char** argv) {
     std::cerr << format.error().message << "\n";
     return 1;
   }
-  auto gt = *format == eval::GroundTruthFormat::euroc_body
-                ? load_euroc_body_groundtruth_csv(argv[2])
-                : load_pose_groundtruth_csv(argv[2]);
+  auto gt = *format == eval::GroundTruthFormat::euroc_body ? load_euroc_body_groundtruth_csv(argv[2])
+            : *format == eval::GroundTruthFormat::tum_body ? load_tum_body_groundtruth_txt(argv[2])
+                                                           : load_pose_groundtruth_csv(argv[2]);
   if (!gt) {
     std::cerr << gt.error().message << "\n";
     return 1;

@@ -2,6 +2,8 @@
 #include <gmock/gmock.h>
 #include <gtest/gtest.h>
 
+#include <fstream>
+
 #include <opencv2/core.hpp>
 
 #include "io/dataset.hpp"
@@ -87,6 +89,43 @@ TEST(EurocBodyGroundtruth, LoadsOpenVinsFile) {
   T_W_B.translation() = Eigen::Vector3d(0.878895, 2.1834, 0.948427);
   EXPECT_LT((gt->front().T_rig_head.matrix() - T_W_B.inverse().matrix()).norm(), 1e-12);
   EXPECT_LT((gt->front().T_rig_head * T_W_B.translation()).norm(), 1e-12);
+}
+
+TEST(EurocBodyGroundtruth, LoadsTheOriginalViconFileInTumLayout) {
+  HEADTRACK_REQUIRE_SHARED(kEuroc);
+  const auto file = test::shared_data_dir() / kEuroc / "groundtruth_openvins" / "V1_01_easy_original.txt";
+  auto gt = load_tum_body_groundtruth_txt(file);
+  ASSERT_TRUE(gt.ok()) << gt.error().message;
+  ASSERT_EQ(gt->size(), 28712u);
+  // First row: 1403715274.30214 0.878612 2.142470 0.947262 -0.828459 -0.058956 -0.553641 0.060514
+  EXPECT_NEAR(double(gt->front().t_ns), 1403715274302140000.0, 512.0);
+  Eigen::Isometry3d T_W_B = Eigen::Isometry3d::Identity();
+  T_W_B.linear() =
+      Eigen::Quaterniond(0.060514, -0.828459, -0.058956, -0.553641).normalized().toRotationMatrix();
+  T_W_B.translation() = Eigen::Vector3d(0.878612, 2.142470, 0.947262);
+  EXPECT_LT((gt->front().T_rig_head.matrix() - T_W_B.inverse().matrix()).norm(), 1e-9);
+}
+
+TEST(EurocBodyGroundtruth, MalformedTumRowsAreErrorsNamingFileAndLine) {
+  const auto dir = test::temp_dir("tum-bad");
+  const auto write = [&](const std::string& text) {
+    std::ofstream(dir / "gt.txt") << text;
+    return load_tum_body_groundtruth_txt(dir / "gt.txt");
+  };
+  const std::string ok_row = "1.0 0 0 0 0 0 0 1\n";
+  EXPECT_TRUE(write("# timestamp(s) tx ty tz qx qy qz qw\n" + ok_row).ok());
+  for (const auto& [text, message] : std::vector<std::pair<std::string, std::string>>{
+           {ok_row + "2.0 0 0 0 0 0 0\n", ":2: expected 8 numbers"},
+           {ok_row + "2.0 0 0 0 0 0 0 1 9\n", ":2: more than 8 fields"},
+           {ok_row + "0.5 0 0 0 0 0 0 1\n", ":2: timestamp"},
+           {ok_row + "2.0 0 0 nan 0 0 0 1\n", ":2: expected 8 numbers"},
+           {"3.0 0 0 0 0 0 0 0\n", ":1: quaternion has zero norm"},
+           {"# only a comment\n", "no pose rows"}}) {
+    auto r = write(text);
+    ASSERT_FALSE(r.ok()) << text;
+    EXPECT_NE(r.error().message.find((dir / "gt.txt").string()), std::string::npos) << r.error().message;
+    EXPECT_NE(r.error().message.find(message), std::string::npos) << r.error().message;
+  }
 }
 
 }  // namespace

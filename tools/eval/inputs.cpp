@@ -47,12 +47,16 @@ Result<GroundTruthFormat> detect_groundtruth_format(const std::filesystem::path&
   if (header.find("p_RS_R") != std::string::npos || header.find(",px") != std::string::npos)
     return GroundTruthFormat::euroc_body;
   if (header.find("p_x") != std::string::npos) return GroundTruthFormat::head;
+  // TUM layout: "# timestamp(s) tx ty tz qx qy qz qw", or a header-less row of 8 numbers.
+  if (header.rfind('#', 0) == 0 && header.find("tx") != std::string::npos &&
+      header.find("qw") != std::string::npos && header.find(',') == std::string::npos)
+    return GroundTruthFormat::tum_body;
   const std::string folder = file.parent_path().filename().string();
   if (folder == "state_groundtruth_estimate0") return GroundTruthFormat::euroc_body;
   if (folder == "head_groundtruth") return GroundTruthFormat::head;
   return make_error("ground truth " + in_quotes(file) +
                     ": cannot tell its layout from the header line '" + header +
-                    "'; pass --groundtruth-format head or euroc-body");
+                    "'; pass --groundtruth-format head, euroc-body or tum-body");
 }
 
 Result<PreparedEval> prepare_eval(const EvalCommand& cmd) {
@@ -80,14 +84,15 @@ Result<PreparedEval> prepare_eval(const EvalCommand& cmd) {
       if (!f) return f.error();
       format = *f;
     }
-    auto gt = format == GroundTruthFormat::euroc_body
-                  ? load_euroc_body_groundtruth_csv(cmd.groundtruth)
-                  : load_pose_groundtruth_csv(cmd.groundtruth);
+    auto gt = format == GroundTruthFormat::euroc_body ? load_euroc_body_groundtruth_csv(cmd.groundtruth)
+              : format == GroundTruthFormat::tum_body ? load_tum_body_groundtruth_txt(cmd.groundtruth)
+                                                      : load_pose_groundtruth_csv(cmd.groundtruth);
     if (!gt) return gt.error();
     out.groundtruth = std::move(gt.value());
     out.inputs.groundtruth = cmd.groundtruth.string();
-    out.inputs.groundtruth_format =
-        format == GroundTruthFormat::euroc_body ? "euroc-body, T_rig_head = T_W_B^-1" : "head";
+    out.inputs.groundtruth_format = format == GroundTruthFormat::euroc_body ? "euroc-body, T_rig_head = T_W_B^-1"
+                                    : format == GroundTruthFormat::tum_body ? "tum-body, T_rig_head = T_W_B^-1"
+                                                                            : "head";
   } else {
     if (dataset->groundtruth.empty())
       return make_error("dataset " + in_quotes(cmd.dataset) +

@@ -14,7 +14,7 @@
 
 namespace headtrack::eval {
 
-enum class GroundTruthFormat { automatic, head, euroc_body };
+enum class GroundTruthFormat { automatic, head, euroc_body, tum_body };
 
 struct EvalCommand {
   std::filesystem::path dataset;      // optional when groundtruth is given

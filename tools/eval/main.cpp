@@ -36,8 +36,8 @@ int main(int argc, char** argv) {
   app.add_option(
       "--groundtruth", cmd.groundtruth,
       "ground-truth CSV (head_groundtruth or EuRoC body layout); overrides the dataset's");
-  app.add_option("--groundtruth-format", gt_format, "auto, head or euroc-body")
-      ->check(CLI::IsMember({"auto", "head", "euroc-body"}));
+  app.add_option("--groundtruth-format", gt_format, "auto, head, euroc-body or tum-body")
+      ->check(CLI::IsMember({"auto", "head", "euroc-body", "tum-body"}));
   app.add_option("--brain-points", cmd.brain_points,
                  "brain point cloud CSV (#x [m],y [m],z [m]); overrides the dataset's");
   app.add_option("--points-frame", points_frame, "frame of --brain-points: head or rig")
@@ -62,6 +62,7 @@ int main(int argc, char** argv) {
 
   cmd.groundtruth_format = gt_format == "head"         ? GroundTruthFormat::head
                            : gt_format == "euroc-body" ? GroundTruthFormat::euroc_body
+                           : gt_format == "tum-body"   ? GroundTruthFormat::tum_body
                                                        : GroundTruthFormat::automatic;
   cmd.brain_points_frame = points_frame == "rig" ? CloudFrame::rig_at_reference : CloudFrame::head;
   cmd.options.max_gt_gap_ns = static_cast<int64_t>(max_gap_ms * 1e6);
