@@ -102,19 +102,18 @@ PatchAlignment align_template(const uint8_t* templ, const uint8_t* patch, const 
   const double first = centre - 0.5 * (n_side - 1);  // patch coordinate of the interior's (0, 0)
   Eigen::Vector2d d = Eigen::Vector2d::Zero();
   std::vector<float> s(count);
+  // The offset is the same for every pixel, so are the bilinear weights: one floor per call.
   auto sample = [&](const Eigen::Vector2d& off) {
+    const double px = first + off.x(), py = first + off.y();
+    const int x0 = static_cast<int>(std::floor(px)), y0 = static_cast<int>(std::floor(py));
+    const float fx = static_cast<float>(px - x0), fy = static_cast<float>(py - y0);
+    const float w00 = (1 - fx) * (1 - fy), w01 = fx * (1 - fy), w10 = (1 - fx) * fy, w11 = fx * fy;
     for (int y = 0; y < n_side; ++y) {
-      const double py = first + y + off.y();
-      const int y0 = static_cast<int>(std::floor(py));
-      const float fy = static_cast<float>(py - y0);
-      for (int x = 0; x < n_side; ++x) {
-        const double px = first + x + off.x();
-        const int x0 = static_cast<int>(std::floor(px));
-        const float fx = static_cast<float>(px - x0);
-        const uint8_t* r0 = patch + y0 * P + x0;
-        const uint8_t* r1 = r0 + P;
-        s[size_t(y * n_side + x)] = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
-      }
+      const uint8_t* r0 = patch + (y0 + y) * P + x0;
+      const uint8_t* r1 = r0 + P;
+      float* out = &s[size_t(y * n_side)];
+      for (int x = 0; x < n_side; ++x)
+        out[x] = w00 * r0[x] + w01 * r0[x + 1] + w10 * r1[x] + w11 * r1[x + 1];
     }
     return normalise(s);
   };
