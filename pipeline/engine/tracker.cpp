@@ -437,7 +437,8 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       // triangulation, as a running mean that keeps following slow changes.
       // Not for a landmark placed by its templates: their centres and its position come from
       // the same detections and agree, while a refresh would move it with this frame's pose
-      // error (pet4 clinical 60 frames: 0.22 mm with the refresh, 0.10 mm without).
+      // error (measured while developing it: pet4 clinical 20 frames 0.08 mm with the refresh,
+      // 0.05 mm without; mri2 translation steps with a low detector threshold 1.6 / 0.6 mm).
       const bool pinned = config_.pose.patch_refinement && l.templates.size() >= 2;
       if (dbc.auto_update && t >= 0 && !pinned) {
         const Eigen::Vector3d X_new = M_inv * tracks[size_t(t)].X_rig;
