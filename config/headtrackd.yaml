@@ -116,6 +116,14 @@ pose:
   patch_max_sigma_px: 0.3
   # a template is used up to this head rotation since it was taken [deg] range [0, 180]
   patch_max_rotation_deg: 5
+  # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers (not with database.separate_static_motion)
+  region_rejection: true
+  # outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place range [0, 1]
+  region_trigger_outlier_fraction: 0.2
+  # edge of the map cells tested as regions [m] range [0.005, 0.5]
+  region_size_m: 0.03
+  # a region moving this much against the head (and significantly) is non-rigid [mm] range [0, 100]
+  region_min_shift_mm: 0.5
 
 engine:
   # worker threads for detection (0 = one per core) range [0, 64]

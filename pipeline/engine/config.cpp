@@ -62,6 +62,11 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
   s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");
 
+  s.add("pose.region_rejection", &pose.region_rejection, "drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers (not with database.separate_static_motion)");
+  s.add("pose.region_trigger_outlier_fraction", &pose.region_trigger_outlier_fraction, 0, 1, "", "outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place");
+  s.add("pose.region_size_m", &pose.region_size_m, 0.005, 0.5, "m", "edge of the map cells tested as regions");
+  s.add("pose.region_min_shift_mm", &pose.region_min_shift_mm, 0, 100, "mm", "a region moving this much against the head (and significantly) is non-rigid");
+
   s.add("engine.threads", &threads, 0, 64, "", "worker threads for detection (0 = one per core)");
 }
 

@@ -88,6 +88,14 @@ struct PoseConfig {
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation
   double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
   double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions
+  // Non-rigid regions (Tracker::reject_deforming_regions): in frames with this outlier fraction or
+  // more, map cells of region_size_m whose observations move coherently against the head by more
+  // than region_min_shift_mm leave the solve, worst first, and stay out while they are displaced
+  // (pet4 laser with events, first 100 frames: 0.77 -> 0.53 mm).
+  bool region_rejection = true;
+  double region_trigger_outlier_fraction = 0.2;
+  double region_size_m = 0.03;
+  double region_min_shift_mm = 0.5;
 };
 
 struct EngineConfig {

@@ -10,6 +10,7 @@
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
+#include <unordered_map>
 
 #include "pipeline/core/rigid.hpp"
 #include "pipeline/estimation/pose_gate.hpp"
@@ -225,6 +226,7 @@ void Tracker::reset_tracking_locked() {
   history_.clear();
   recent_inliers_.clear();
   last_good_frame_ = -1;
+  nonrigid_regions_.clear();
 }
 
 std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
@@ -345,6 +347,12 @@ bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M
 }
 
 namespace {
+// Cell of the map a reference-frame point falls in (non-rigid regions), as one integer.
+int64_t region_key(const Eigen::Vector3d& X, double cell) {
+  const auto q = [&](double v) { return static_cast<int64_t>(std::floor(v / cell)) & 0x1fffff; };
+  return (q(X.x()) << 42) | (q(X.y()) << 21) | q(X.z());
+}
+
 cv::Mat track_descriptors(const Track& t, const std::vector<FrameFeatures>& features) {
   cv::Mat rows;
   for (int v = 0; v < t.num_views; ++v)
@@ -538,6 +546,154 @@ int Tracker::static_inliers(const std::vector<estimation::Correspondence>& corr,
     if (p.z() > 1e-6 && (pc.project(p) - corr[k].ideal_px).norm() < 1.0) ++n;
   }
   return n;
+}
+
+double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameFeatures>& features,
+                                       std::vector<estimation::Correspondence>& corr,
+                                       std::vector<std::array<int, 2>>& corr_feature,
+                                       estimation::PoseSolution& sol) {
+  // Kyme 2018 §2.3.3 / Kyme 2020 §4 (v): expressions move whole patches of skin. When such a
+  // patch is a large part of the map, per-point rejection follows it part of the way: its points
+  // stay within the 2 px threshold of a pose pulled towards them, and the frame's rigid points
+  // are the ones rejected. A patch is told apart by coherence instead: under the current pose
+  // its observations agree on one 3D displacement of the region (δ = H^-1 Σ Jᵀe), noise does not.
+  const auto& pc_cfg = config_.pose;
+  const double cell = pc_cfg.region_size_m;
+  const auto opts = solver_options();
+  const int min_support = std::max(3 * pc_cfg.min_inliers, sol.num_inliers * 3 / 10);
+  std::vector<int64_t> removed;
+  auto is_removed = [&](int64_t key) { return std::find(removed.begin(), removed.end(), key) != removed.end(); };
+  Eigen::Isometry3d M = sol.M;
+  const double cap_px = 8.0 * pc_cfg.absolute_threshold_px;  // gross mismatches do not vote
+  struct Shift {
+    double mm = 0, chi2 = 0;
+    int n = 0;
+  };
+  // Per region: the 3D displacement its observations agree on under pose M, and its chi^2
+  // against per-coordinate noise from the median residual (1.18 sigma for 2D Gaussian errors,
+  // robust to the patch that inflates the RMS).
+  auto region_shifts = [&](const std::vector<estimation::Correspondence>& cs, bool removed_ones) {
+    struct Acc {
+      Eigen::Matrix3d H = Eigen::Matrix3d::Zero();
+      Eigen::Vector3d b = Eigen::Vector3d::Zero();
+      int n = 0;
+    };
+    std::unordered_map<int64_t, Acc> acc;
+    std::vector<double> norms;
+    for (const auto& c : cs) {
+      const int64_t key = region_key(c.X_ref_rig, cell);
+      if (is_removed(key) != removed_ones) continue;
+      const auto& pc = cameras_[size_t(c.camera)];
+      const Eigen::Vector3d p = pc.to_cam(M * c.X_ref_rig);
+      if (p.z() <= 1e-6) continue;
+      const Eigen::Vector2d e = c.ideal_px - pc.project(p);
+      if (e.norm() > cap_px) continue;
+      Eigen::Matrix<double, 2, 3> J;
+      const double iz = 1.0 / p.z();
+      J << pc.fx * iz, 0, -pc.fx * p.x() * iz * iz, 0, pc.fy * iz, -pc.fy * p.y() * iz * iz;
+      const Eigen::Matrix<double, 2, 3> Jr = J * pc.R_cam_rig;  // d pixel / d rig displacement
+      Acc& a = acc[key];
+      a.H += Jr.transpose() * Jr;
+      a.b += Jr.transpose() * e;
+      ++a.n;
+      norms.push_back(e.norm());
+    }
+    double sigma = 1.0;
+    if (!norms.empty()) {
+      std::nth_element(norms.begin(), norms.begin() + long(norms.size() / 2), norms.end());
+      sigma = norms[norms.size() / 2] / 1.1774;
+    }
+    const double sigma2 = std::max(0.09, sigma * sigma);
+    std::unordered_map<int64_t, Shift> out;
+    for (const auto& [key, a] : acc) {
+      if (a.n < 6) continue;
+      const Eigen::Vector3d d = a.H.ldlt().solve(a.b);
+      out[key] = {d.norm() * 1e3, d.dot(a.H * d) / sigma2, a.n};
+    }
+    return out;
+  };
+  auto solve_without_removed = [&](const std::vector<estimation::Correspondence>& cs) {
+    std::vector<estimation::Correspondence> rest;
+    for (const auto& c : cs)
+      if (!is_removed(region_key(c.X_ref_rig, cell))) rest.push_back(c);
+    estimation::PoseSolution s;
+    if (rest.size() >= 3) estimation::solve_pose(cameras_, rest, M, opts, workspace_, s);
+    return s;
+  };
+  // Regions still moving in recent frames start out removed, so this frame's solve is not
+  // pulled first and the search starts from the rigid rest.
+  for (auto it = nonrigid_regions_.begin(); it != nonrigid_regions_.end();) {
+    if (frame - it->second > 30) {
+      it = nonrigid_regions_.erase(it);
+    } else {
+      removed.push_back(it->first);
+      ++it;
+    }
+  }
+  if (!removed.empty()) {
+    const auto s = solve_without_removed(corr);
+    if (s.ok() && s.num_inliers >= min_support) {
+      M = s.M;
+    } else {
+      removed.clear();
+      nonrigid_regions_.clear();
+    }
+  }
+  for (int round = 0; round < 8; ++round) {
+    // Every significant region within 70 % of the largest shift goes at once: a patch spans
+    // several cells, and the pose pulled towards it makes the rigid cells look moved too, by less.
+    const auto shifts = region_shifts(corr, false);
+    double worst_shift = 0;
+    for (const auto& [key, sh] : shifts)
+      if (sh.chi2 > 30 && sh.mm > pc_cfg.region_min_shift_mm) worst_shift = std::max(worst_shift, sh.mm);
+    if (worst_shift == 0) break;
+    const size_t before = removed.size();
+    for (const auto& [key, sh] : shifts)
+      if (sh.chi2 > 30 && sh.mm >= std::max(pc_cfg.region_min_shift_mm, 0.7 * worst_shift)) removed.push_back(key);
+    const auto s = solve_without_removed(corr);
+    if (!s.ok() || s.num_inliers < min_support) {
+      removed.resize(before);
+      break;
+    }
+    M = s.M;
+  }
+  // Removed regions back in place under the rigid pose return to the solve from the next frame.
+  {
+    const auto back = region_shifts(corr, true);
+    std::vector<std::pair<int64_t, int64_t>> still;
+    for (const int64_t key : removed) {
+      const auto it = back.find(key);
+      const bool in_place = it == back.end() || it->second.mm < 0.5 * pc_cfg.region_min_shift_mm ||
+                            it->second.chi2 < 10;
+      if (!in_place) still.push_back({key, frame});
+    }
+    nonrigid_regions_ = std::move(still);
+  }
+  if (removed.empty()) return 0;
+  // Match again around the corrected pose (the tight window around the pulled pose lost rigid
+  // matches), without the dropped regions.
+  std::vector<estimation::Correspondence> corr2;
+  std::vector<std::array<int, 2>> corr_feature2;
+  guided_match(features, M, 2.0 * pc_cfg.absolute_threshold_px, corr2, corr_feature2);
+  const size_t matched = corr2.size();
+  size_t w = 0;
+  for (size_t k = 0; k < corr2.size(); ++k) {
+    if (is_removed(region_key(corr2[k].X_ref_rig, cell))) continue;
+    corr2[w] = corr2[k];
+    corr_feature2[w] = corr_feature2[k];
+    ++w;
+  }
+  corr2.resize(w);
+  corr_feature2.resize(w);
+  const double dropped = 1.0 - double(w) / double(std::max<size_t>(1, matched));
+  refine_observations(features, M, corr2, corr_feature2);
+  estimation::PoseSolution s;
+  if (corr2.size() >= 3) estimation::solve_pose(cameras_, corr2, M, opts, workspace_, s);
+  if (!s.ok() || s.num_inliers < min_support) return 0;
+  sol = std::move(s);
+  corr = std::move(corr2);
+  corr_feature = std::move(corr_feature2);
+  return std::max(dropped, 1e-9);
 }
 
 void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& corr,
@@ -739,6 +895,14 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   std::vector<int> static_landmarks;
   if (solved && config_.database.separate_static_motion)
     separate_static_scene(corr, corr_feature, sol, static_landmarks);
+  // Not together with the static-scene split: while that one waits for the head to separate,
+  // the head is what looks like a region moving against the solve.
+  double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
+  if (solved && config_.pose.region_rejection && !config_.database.separate_static_motion &&
+      (!nonrigid_regions_.empty() ||
+       1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size())) >=
+           config_.pose.region_trigger_outlier_fraction))
+    regions_dropped = reject_deforming_regions(frame, features, corr, corr_feature, sol);
 
   result.correspondences = static_cast<int>(corr.size());
   result.database_size = static_cast<int>(db_.alive_count());
@@ -789,7 +953,10 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   if (sol.ill_conditioned) result.flags |= kFlagIllConditioned;
   if (sol.insufficient_points) result.flags |= kFlagInsufficientPoints;
   if (sol.rms_px > config_.pose.max_rms_px) result.flags |= kFlagHighResidual;
-  if (outlier_fraction > config_.pose.suspect_outlier_fraction) result.flags |= kFlagNonRigidSuspected;
+  // A frame with a region out of the solve is suspect, so it does not update the map either: new
+  // landmarks there would be taken where the skin is only for now.
+  if (outlier_fraction > config_.pose.suspect_outlier_fraction || regions_dropped > 0)
+    result.flags |= kFlagNonRigidSuspected;
   const bool suspect = result.flags & (kFlagIllConditioned | kFlagInsufficientPoints |
                                        kFlagHighResidual | kFlagNonRigidSuspected);
 

@@ -143,6 +143,13 @@ class Tracker {
                  const std::vector<std::uint8_t>& inliers);
   // Drops a landmark found to be static scene and registers where it is.
   void remove_as_static(int index);
+  // Facial expressions: finds map regions (cells of pose.region_size_m) whose observations agree
+  // on a displacement against the head, drops them worst first and re-solves; then matches
+  // again around the new pose without them. Returns the fraction of correspondences dropped.
+  double reject_deforming_regions(int64_t frame, const std::vector<FrameFeatures>& features,
+                                std::vector<estimation::Correspondence>& corr,
+                                std::vector<std::array<int, 2>>& corr_feature,
+                                estimation::PoseSolution& sol);
   // Inliers whose landmark is still where it was first seen (within 1 px): static-scene support.
   int static_inliers(const std::vector<estimation::Correspondence>& corr,
                      const std::vector<std::uint8_t>& inliers) const;
@@ -184,6 +191,9 @@ class Tracker {
   Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
   estimation::PoseWorkspace workspace_;
   PatchGeometry patch_geometry_;
+  // Regions found moving against the head, and the last frame they still did: they stay out of
+  // the solve until they are back in place (reject_deforming_regions).
+  std::vector<std::pair<int64_t, int64_t>> nonrigid_regions_;
 };
 
 }  // namespace headtrack

@@ -224,7 +224,9 @@ TEST(Igtl, StalledClientNeverBlocksPublishAndIsDropped) {
     for (int i = 0; i < 20; ++i) server->publish(pose(k++));
     return server->slow_clients_dropped() == 1;
   }, 5000ms));
-  EXPECT_EQ(server->counters().clients, 0u);
+  // The drop is counted just before the client leaves the list: wait for both (it flaked once
+  // under a loaded ctest -j2, clients still 1).
+  EXPECT_TRUE(wait_for([&] { return server->counters().clients == 0; }));
   EXPECT_GT(server->counters().dropped, 0u);
   ::close(stalled);
 }
