@@ -175,14 +175,13 @@ void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int 
   l.templates.push_back(std::move(t));
 }
 
-int Tracker::refine_observations(const std::vector<FrameFeatures>& features,
+void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
                                  const Eigen::Isometry3d& M,
                                  std::vector<estimation::Correspondence>& corr,
                                  const std::vector<std::array<int, 2>>& corr_feature) const {
-  if (!config_.pose.patch_refinement) return 0;
+  if (!config_.pose.patch_refinement) return;
   const Eigen::Quaterniond q(M.linear());
   const double max_angle = config_.pose.patch_max_rotation_deg * M_PI / 180.0;
-  int moved = 0;
   for (size_t k = 0; k < corr.size(); ++k) {
     const auto [c, fi] = corr_feature[k];
     const FrameFeatures& f = features[size_t(c)];
@@ -198,9 +197,7 @@ int Tracker::refine_observations(const std::vector<FrameFeatures>& features,
     const auto& cam = rig_.cameras[size_t(c)];
     corr[k].ideal_px = cam.normalized_to_ideal_pixel(
         cam.pixel_to_normalized(Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y())));
-    ++moved;
   }
-  return moved;
 }
 
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
@@ -361,6 +358,17 @@ cv::Mat track_descriptors(const Track& t, const std::vector<FrameFeatures>& feat
 }
 }  // namespace
 
+void Tracker::add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
+                           const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                           int64_t frame) {
+  // Seen now at t.X_rig, its static-scene hypothesis; each view's patch becomes its template.
+  const int li = db_.add(X_ref, track_descriptors(t, features), static_cast<int>(frame), t.X_rig);
+  for (int v = 0; v < t.num_views; ++v) {
+    const int c = t.camera[size_t(v)];
+    add_template(db_[size_t(li)], c, features[size_t(c)], t.feature[size_t(v)], M);
+  }
+}
+
 void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
                              const std::vector<Track>& tracks, FrameResult& result) {
   std::vector<const Track*> keep;
@@ -369,10 +377,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {
-    const int li = db_.add(t->X_rig, track_descriptors(*t, features), static_cast<int>(frame), t->X_rig);
-    for (int v = 0; v < t->num_views; ++v)
-      add_template(db_[size_t(li)], t->camera[size_t(v)], features[size_t(t->camera[size_t(v)])],
-                   t->feature[size_t(v)], Eigen::Isometry3d::Identity());
+    add_landmark(*t, t->X_rig, features, Eigen::Isometry3d::Identity(), frame);
     sum += t->X_rig;
   }
   map_centroid_ref_ = sum / double(keep.size());
@@ -503,10 +508,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
       if (near) continue;
-      const int li = db_.add(M_inv * tr.X_rig, track_descriptors(tr, features), static_cast<int>(frame), tr.X_rig);
-      for (int v = 0; v < tr.num_views; ++v)
-        add_template(db_[size_t(li)], tr.camera[size_t(v)], features[size_t(tr.camera[size_t(v)])],
-                     tr.feature[size_t(v)], M);
+      add_landmark(tr, M_inv * tr.X_rig, features, M, frame);
       ++added;
     }
   }
@@ -534,16 +536,22 @@ void Tracker::remove_as_static(int index) {
   db_.remove(index);
 }
 
+double Tracker::static_residual_px(const estimation::Correspondence& c) const {
+  const Landmark& l = db_[size_t(c.landmark_id)];
+  if (!l.has_static_ref) return -1;
+  const auto& pc = cameras_[size_t(c.camera)];
+  const Eigen::Vector3d p = pc.to_cam(l.X_static_rig);
+  if (p.z() <= 1e-6) return -1;
+  return (pc.project(p) - c.ideal_px).norm();
+}
+
 int Tracker::static_inliers(const std::vector<estimation::Correspondence>& corr,
                             const std::vector<std::uint8_t>& inliers) const {
   int n = 0;
   for (size_t k = 0; k < corr.size() && k < inliers.size(); ++k) {
     if (!inliers[k]) continue;
-    const Landmark& l = db_[size_t(corr[k].landmark_id)];
-    if (!l.has_static_ref) continue;
-    const auto& pc = cameras_[size_t(corr[k].camera)];
-    const Eigen::Vector3d p = pc.to_cam(l.X_static_rig);
-    if (p.z() > 1e-6 && (pc.project(p) - corr[k].ideal_px).norm() < 1.0) ++n;
+    const double r = static_residual_px(corr[k]);
+    if (r >= 0 && r < 1.0) ++n;
   }
   return n;
 }
@@ -567,7 +575,6 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
   const double cap_px = 8.0 * pc_cfg.absolute_threshold_px;  // gross mismatches do not vote
   struct Shift {
     double mm = 0, chi2 = 0;
-    int n = 0;
   };
   // Per region: the 3D displacement its observations agree on under pose M, and its chi^2
   // against per-coordinate noise from the median residual (1.18 sigma for 2D Gaussian errors,
@@ -588,10 +595,7 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
       if (p.z() <= 1e-6) continue;
       const Eigen::Vector2d e = c.ideal_px - pc.project(p);
       if (e.norm() > cap_px) continue;
-      Eigen::Matrix<double, 2, 3> J;
-      const double iz = 1.0 / p.z();
-      J << pc.fx * iz, 0, -pc.fx * p.x() * iz * iz, 0, pc.fy * iz, -pc.fy * p.y() * iz * iz;
-      const Eigen::Matrix<double, 2, 3> Jr = J * pc.R_cam_rig;  // d pixel / d rig displacement
+      const Eigen::Matrix<double, 2, 3> Jr = pc.pixel_jacobian_rig(p);  // d pixel / d rig displacement
       Acc& a = acc[key];
       a.H += Jr.transpose() * Jr;
       a.b += Jr.transpose() * e;
@@ -608,7 +612,7 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
     for (const auto& [key, a] : acc) {
       if (a.n < 6) continue;
       const Eigen::Vector3d d = a.H.ldlt().solve(a.b);
-      out[key] = {d.norm() * 1e3, d.dot(a.H * d) / sigma2, a.n};
+      out[key] = {d.norm() * 1e3, d.dot(a.H * d) / sigma2};
     }
     return out;
   };
@@ -643,13 +647,14 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
     // Every significant region within 70 % of the largest shift goes at once: a patch spans
     // several cells, and the pose pulled towards it makes the rigid cells look moved too, by less.
     const auto shifts = region_shifts(corr, false);
+    const auto moving = [&](const Shift& sh) { return sh.chi2 > 30 && sh.mm > pc_cfg.region_min_shift_mm; };
     double worst_shift = 0;
     for (const auto& [key, sh] : shifts)
-      if (sh.chi2 > 30 && sh.mm > pc_cfg.region_min_shift_mm) worst_shift = std::max(worst_shift, sh.mm);
+      if (moving(sh)) worst_shift = std::max(worst_shift, sh.mm);
     if (worst_shift == 0) break;
     const size_t before = removed.size();
     for (const auto& [key, sh] : shifts)
-      if (sh.chi2 > 30 && sh.mm >= std::max(pc_cfg.region_min_shift_mm, 0.7 * worst_shift)) removed.push_back(key);
+      if (moving(sh) && sh.mm >= 0.7 * worst_shift) removed.push_back(key);
     const auto s = solve_without_removed(corr);
     if (!s.ok() || s.num_inliers < min_support) {
       removed.resize(before);
@@ -711,12 +716,8 @@ void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& cor
   int inliers_static = 0;
   std::vector<estimation::Correspondence> moved;
   for (size_t k = 0; k < n; ++k) {
-    const Landmark& l = db_[size_t(corr[k].landmark_id)];
-    if (!l.has_static_ref) continue;
-    const auto& pc = cameras_[size_t(corr[k].camera)];
-    const Eigen::Vector3d p = pc.to_cam(l.X_static_rig);
-    if (p.z() <= 1e-6) continue;
-    r_static[k] = (pc.project(p) - corr[k].ideal_px).norm();
+    r_static[k] = static_residual_px(corr[k]);
+    if (r_static[k] < 0) continue;
     if (sol.inliers[k] && r_static[k] < 1.0) ++inliers_static;
     if (!sol.inliers[k] && r_static[k] > 3.0) moved.push_back(corr[k]);
   }
@@ -895,13 +896,14 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   std::vector<int> static_landmarks;
   if (solved && config_.database.separate_static_motion)
     separate_static_scene(corr, corr_feature, sol, static_landmarks);
+  const auto outlier_fraction_of = [&] {
+    return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
+  };
   // Not together with the static-scene split: while that one waits for the head to separate,
   // the head is what looks like a region moving against the solve.
   double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
   if (solved && config_.pose.region_rejection && !config_.database.separate_static_motion &&
-      (!nonrigid_regions_.empty() ||
-       1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size())) >=
-           config_.pose.region_trigger_outlier_fraction))
+      (!nonrigid_regions_.empty() || outlier_fraction_of() >= config_.pose.region_trigger_outlier_fraction))
     regions_dropped = reject_deforming_regions(frame, features, corr, corr_feature, sol);
 
   result.correspondences = static_cast<int>(corr.size());
@@ -949,7 +951,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       result.flags |= kFlagHighVelocity;
   }
 
-  const double outlier_fraction = 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
+  const double outlier_fraction = outlier_fraction_of();
   if (sol.ill_conditioned) result.flags |= kFlagIllConditioned;
   if (sol.insufficient_points) result.flags |= kFlagInsufficientPoints;
   if (sol.rms_px > config_.pose.max_rms_px) result.flags |= kFlagHighResidual;

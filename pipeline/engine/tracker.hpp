@@ -134,6 +134,11 @@ class Tracker {
   std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
                                           const std::string& image_dir) const;
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
+  // Adds a track of this frame (head motion M) to the map at X_ref (the reference frame), with
+  // its views' templates.
+  void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
+                    const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                    int64_t frame);
   void initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
                       const std::vector<Track>& tracks, FrameResult& result);
   int update_map(int64_t frame, const std::vector<FrameFeatures>& features,
@@ -150,6 +155,9 @@ class Tracker {
                                 std::vector<estimation::Correspondence>& corr,
                                 std::vector<std::array<int, 2>>& corr_feature,
                                 estimation::PoseSolution& sol);
+  // Distance (px) of an observation from where its landmark was first seen (the static-scene
+  // hypothesis); -1 when there is none or it is behind the camera.
+  double static_residual_px(const estimation::Correspondence& c) const;
   // Inliers whose landmark is still where it was first seen (within 1 px): static-scene support.
   int static_inliers(const std::vector<estimation::Correspondence>& corr,
                      const std::vector<std::uint8_t>& inliers) const;
@@ -159,8 +167,8 @@ class Tracker {
                              estimation::PoseSolution& sol, std::vector<int>& static_landmarks);
   void update_facial_masks(const Eigen::Isometry3d& M);
   // Patch refinement (patch_refine.hpp): moves each correspondence whose landmark has a usable
-  // template to where the template aligns; returns how many moved.
-  int refine_observations(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+  // template to where the template aligns.
+  void refine_observations(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                           std::vector<estimation::Correspondence>& corr,
                           const std::vector<std::array<int, 2>>& corr_feature) const;
   // Keeps the patch of (camera, feature) as the landmark's template for that camera, if it has none.

@@ -25,6 +25,13 @@ struct PinholeCamera {
     const double iz = 1.0 / p_cam.z();
     return {fx * p_cam.x() * iz + cx, fy * p_cam.y() * iz + cy};
   }
+  // d(ideal pixel) / d(rig-frame point) at the camera-frame point p_cam (z > 0).
+  Eigen::Matrix<double, 2, 3> pixel_jacobian_rig(const Eigen::Vector3d& p_cam) const {
+    const double iz = 1.0 / p_cam.z();
+    Eigen::Matrix<double, 2, 3> d_cam;
+    d_cam << fx * iz, 0, -fx * p_cam.x() * iz * iz, 0, fy * iz, -fy * p_cam.y() * iz * iz;
+    return d_cam * R_cam_rig;
+  }
   // Ideal pixel -> normalised coordinates (x/z, y/z).
   Eigen::Vector2d normalize(const Eigen::Vector2d& ideal_px) const {
     return {(ideal_px.x() - cx) / fx, (ideal_px.y() - cy) / fy};

@@ -109,9 +109,7 @@ Triangulation triangulate(std::span<const PinholeCamera> cameras,
       const double iz = 1.0 / P.z();
       const Eigen::Vector2d r(c.fx * P.x() * iz + c.cx - v.ideal_px.x(),
                               c.fy * P.y() * iz + c.cy - v.ideal_px.y());
-      Eigen::Matrix<double, 2, 3> dpi;
-      dpi << c.fx * iz, 0, -c.fx * P.x() * iz * iz, 0, c.fy * iz, -c.fy * P.y() * iz * iz;
-      const Eigen::Matrix<double, 2, 3> J = dpi * c.R_cam_rig;
+      const Eigen::Matrix<double, 2, 3> J = c.pixel_jacobian_rig(P);
       H.noalias() += J.transpose() * J;
       g.noalias() += J.transpose() * r;
     }
