@@ -68,8 +68,10 @@ database:
   unreliable_outlier_ratio: 0.5
   # no new landmarks this close to a point found to be static scene (coil, headrest); 0 = off [m] range [0, 0.05]
   static_scene_radius_m: 0.004
-  # experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)
+  # experimental: when part of the matches stays where it was first seen while the rest moved rigidly, the still part is static scene (coil, headrest): it leaves the solve and the map (off: it can take an eyebrow raise on a still head for the head)
   separate_static_motion: false
+  # the moved group must lie this far from the still one (median nearest distance) to be the head; a closer one is skin deforming against the rest [m] range [0, 1]
+  static_gap_m: 0.015
   # frames with a larger outlier fraction give a pose but do not update the map range [0, 1]
   max_update_outlier_fraction: 0.25
   # new landmarks closer than this to a known one are not added [px] range [0, 50]
@@ -116,7 +118,11 @@ pose:
   patch_max_sigma_px: 0.3
   # a template is used up to this head rotation since it was taken [deg] range [0, 180]
   patch_max_rotation_deg: 5
-  # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers (not with database.separate_static_motion)
+  # weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px
+  weight_observations: true
+  # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]
+  detector_sigma_px: 0.5
+  # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers
   region_rejection: true
   # outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place range [0, 1]
   region_trigger_outlier_fraction: 0.2

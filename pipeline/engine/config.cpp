@@ -36,7 +36,8 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("database.unreliable_min_matches", &database.unreliable_min_matches, 1, 1000, "", "matches before a landmark's reliability is judged");
   s.add("database.unreliable_outlier_ratio", &database.unreliable_outlier_ratio, 0, 1, "", "outlier fraction above which a landmark is removed");
   s.add("database.static_scene_radius_m", &database.static_scene_radius_m, 0, 0.05, "m", "no new landmarks this close to a point found to be static scene (coil, headrest); 0 = off");
-  s.add("database.separate_static_motion", &database.separate_static_motion, "experimental: when the solve locks onto static scene, re-solve on a second rigid motion found among its outliers (off: it can mistake a non-rigid patch for the head)");
+  s.add("database.separate_static_motion", &database.separate_static_motion, "experimental: when part of the matches stays where it was first seen while the rest moved rigidly, the still part is static scene (coil, headrest): it leaves the solve and the map (off: it can take an eyebrow raise on a still head for the head)");
+  s.add("database.static_gap_m", &database.static_gap_m, 0, 1, "m", "the moved group must lie this far from the still one (median nearest distance) to be the head; a closer one is skin deforming against the rest");
   s.add("database.max_update_outlier_fraction", &database.max_update_outlier_fraction, 0, 1, "", "frames with a larger outlier fraction give a pose but do not update the map");
   s.add("database.new_landmark_min_separation_px", &database.new_landmark_min_separation_px, 0, 50, "px", "new landmarks closer than this to a known one are not added");
 
@@ -61,8 +62,10 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_min_zncc", &pose.patch_min_zncc, -1, 1, "", "template alignments with a lower correlation keep the detected position");
   s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
   s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");
+  s.add("pose.weight_observations", &pose.weight_observations, "weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px");
+  s.add("pose.detector_sigma_px", &pose.detector_sigma_px, 0.01, 10, "px", "positional noise of a detected keypoint (SIFT), the reference for the weights");
 
-  s.add("pose.region_rejection", &pose.region_rejection, "drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers (not with database.separate_static_motion)");
+  s.add("pose.region_rejection", &pose.region_rejection, "drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers");
   s.add("pose.region_trigger_outlier_fraction", &pose.region_trigger_outlier_fraction, 0, 1, "", "outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place");
   s.add("pose.region_size_m", &pose.region_size_m, 0.005, 0.5, "m", "edge of the map cells tested as regions");
   s.add("pose.region_min_shift_mm", &pose.region_min_shift_mm, 0, 100, "mm", "a region moving this much against the head (and significantly) is non-rigid");

@@ -59,10 +59,16 @@ struct DatabaseConfig {
   // Static scene (the rig is fixed to the scanner): landmarks that stay where they were first
   // seen while the head moves leave the map, and no new one is added within this radius of them.
   double static_scene_radius_m = 0.004;
-  // Two-motion re-solve when static scene outnumbers the head in the map (Tracker::
-  // separate_static_scene). Off by default: on pet4 laser with non-rigid events it took an
-  // eyebrow patch for the head (0.21 -> 0.69 mm).
+  // Two-motion split (Tracker::separate_static_scene): when part of the matches stays where it
+  // was first seen and the rest moved rigidly, the still part is static scene and leaves the
+  // map, with its surroundings out to static_gap_m / 2. For static scene inside the working
+  // volume (the mri2 coil). Off by default: it still takes an eyebrow raise on a near-still
+  // head for the head's motion (pet4 laser with events, 60 frames: 0.27 -> 1.63 mm), although
+  // it needs the moved group to lie static_gap_m apart from the still points it cannot explain.
+  // Measured on mri2 with a low detector threshold (0.005, 6000 features): robot rotation steps
+  // 29.8 -> 3.5 mm, translation steps 1.27 mm either way, clinical 1.50 -> 1.39 mm.
   bool separate_static_motion = false;
+  double static_gap_m = 0.015;
 };
 
 struct PoseConfig {
@@ -88,6 +94,10 @@ struct PoseConfig {
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation
   double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
   double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions
+  // Weighted least squares: template-aligned observations count by their predicted variance
+  // against detector positions of detector_sigma_px.
+  bool weight_observations = true;
+  double detector_sigma_px = 0.5;
   // Non-rigid regions (Tracker::reject_deforming_regions): in frames with this outlier fraction or
   // more, map cells of region_size_m whose observations move coherently against the head by more
   // than region_min_shift_mm leave the solve, worst first, and stay out while they are displaced

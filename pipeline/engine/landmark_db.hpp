@@ -38,6 +38,9 @@ struct Landmark {
     int camera = -1;
     Eigen::Quaterniond q_M = Eigen::Quaterniond::Identity();  // head rotation when taken
     std::vector<uint8_t> pixels;
+    // The landmark's projection minus the keypoint when taken (ideal px): added to aligned
+    // observations (Tracker::add_template).
+    Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();
   };
   std::vector<Template> templates;
   const Template* template_for(int camera) const {

@@ -145,7 +145,17 @@ PatchAlignment align_template(const uint8_t* templ, const uint8_t* patch, const 
   }
   result.zncc = dot / n;
   // Gauss-Newton covariance: residual variance times H^-1; its largest eigenvalue is 1/min_eig.
-  result.sigma_px = std::sqrt(e2 / std::max(1, n - 2) / min_eig);
+  // On faint texture much of the template's gradient energy is its own sensor noise, which
+  // does not locate anything: the residual gives that noise (e2 ~ 2 n s^2 with s^2 the noise
+  // variance per image in the normalised units), central differences carry s^2 / 2 of it per
+  // pixel and axis, so e2 / 4 of each diagonal of H is noise. Without that correction the
+  // predicted sigma on mri2's bare forehead was 0.1-0.3 px against 0.3-1.3 px measured.
+  const double signal_eig = min_eig - 0.25 * e2;
+  if (signal_eig <= 1e-3 * n) {
+    result.failure = PatchAlignment::Failure::low_correlation;
+    return result;
+  }
+  result.sigma_px = std::sqrt(e2 / std::max(1, n - 2) / signal_eig);
   result.offset = d;
   result.ok = result.zncc >= min_zncc && result.sigma_px <= max_sigma_px;
   result.failure = result.ok ? PatchAlignment::Failure::none : PatchAlignment::Failure::low_correlation;

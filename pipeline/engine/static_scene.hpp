@@ -4,6 +4,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <algorithm>
 #include <cstdint>
 #include <unordered_map>
 #include <vector>
@@ -12,10 +13,15 @@ namespace headtrack {
 
 class StaticScene {
  public:
-  explicit StaticScene(double radius_m = 0.004) : radius_m_(radius_m), cell_m_(2 * radius_m) {}
+  // `wide_radius_m`: for points of a separate static object (found by the two-motion split),
+  // whose whole surroundings are static scene (a coil's texture between its mapped points).
+  explicit StaticScene(double radius_m = 0.004, double wide_radius_m = 0)
+      : radius_m_(radius_m),
+        wide_radius_m_(std::max(radius_m, wide_radius_m)),
+        cell_m_(2 * std::max(radius_m, wide_radius_m)) {}
 
-  void add(const Eigen::Vector3d& X_rig);
-  // True when a registered point lies within the radius of X_rig.
+  void add(const Eigen::Vector3d& X_rig, bool wide = false);
+  // True when a registered point lies within its radius of X_rig.
   bool contains(const Eigen::Vector3d& X_rig) const;
   size_t size() const { return count_; }
   void clear() {
@@ -25,8 +31,8 @@ class StaticScene {
 
  private:
   int64_t key(int64_t i, int64_t j, int64_t k) const;
-  double radius_m_, cell_m_;
-  std::unordered_map<int64_t, std::vector<Eigen::Vector3f>> cells_;
+  double radius_m_, wide_radius_m_, cell_m_;
+  std::unordered_map<int64_t, std::vector<Eigen::Vector4f>> cells_;  // x, y, z, radius^2
   size_t count_ = 0;
 };
 

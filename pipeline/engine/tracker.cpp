@@ -7,6 +7,7 @@
 #include <chrono>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
 #include <thread>
@@ -56,7 +57,7 @@ Tracker::Tracker(Rig rig, EngineConfig config)
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
   facial_masks_.resize(n);
   static_masks_ = build_static_masks(config_.masks.strip_px, config_.masks.image_dir);
-  static_scene_ = StaticScene(config_.database.static_scene_radius_m);
+  static_scene_ = StaticScene(config_.database.static_scene_radius_m, 0.5 * config_.database.static_gap_m);
   patch_geometry_.template_radius = config_.pose.patch_radius_px;
   patch_geometry_.search_px = config_.pose.patch_search_px;
   patch_geometry_.blur_sigma = config_.pose.patch_blur_sigma;
@@ -172,8 +173,21 @@ void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int 
   t.camera = camera;
   t.q_M = Eigen::Quaterniond(M.linear()).normalized();
   t.pixels = template_of(f.patches.ptr(feature), patch_geometry_);
+  // The landmark was triangulated from noisy detections of all its views, so it projects a
+  // little off this view's keypoint (up to the triangulation limit). Aligned observations are
+  // shifted by that offset, so a head back where the template was taken gives zero residual
+  // (pet4 clinical 20 frames: 0.037 -> 0.025 mm).
+  const auto& pc = cameras_[size_t(camera)];
+  const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
+  if (p.z() > 1e-6) t.offset_px = pc.project(p) - f.ideal_px[size_t(feature)];
   l.templates.push_back(std::move(t));
 }
+
+namespace {
+// What a template alignment cannot see: perspective change within the template over a few
+// degrees, calibration error. Caps an aligned observation's weight at 100x a detector position's.
+constexpr double kTemplateSigmaFloorPx = 0.05;
+}  // namespace
 
 void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
                                  const Eigen::Isometry3d& M,
@@ -196,7 +210,13 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
     const auto& kp = f.keypoints[size_t(fi)].pt;
     const auto& cam = rig_.cameras[size_t(c)];
     corr[k].ideal_px = cam.normalized_to_ideal_pixel(
-        cam.pixel_to_normalized(Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y())));
+        cam.pixel_to_normalized(Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y()))) + t->offset_px;
+    // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
+    // a floor for what it cannot see (perspective change within the template, calibration).
+    if (config_.pose.weight_observations) {
+      const double s_det = config_.pose.detector_sigma_px;
+      corr[k].weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
+    }
   }
 }
 
@@ -531,8 +551,8 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
   return added;
 }
 
-void Tracker::remove_as_static(int index) {
-  static_scene_.add(db_[size_t(index)].X_static_rig);
+void Tracker::remove_as_static(int index, bool wide) {
+  static_scene_.add(db_[size_t(index)].X_static_rig, wide);
   db_.remove(index);
 }
 
@@ -703,41 +723,67 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
 
 void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& corr,
                                     std::vector<std::array<int, 2>>& corr_feature,
-                                    estimation::PoseSolution& sol, std::vector<int>& static_landmarks) {
+                                    estimation::PoseSolution& sol) {
   // Two rigid motions in one frame: the head, and the static scene (coil, headrest, bed) that
   // stays where it was first seen because the rig is fixed to the scanner. While the head has
-  // not moved the two are indistinguishable and both enter the map; when the static part is the
-  // larger, the solve locks onto it and the head's correspondences become its outliers. Look for
-  // that pattern: inliers mostly where they were first seen, and outliers that moved since and
-  // agree on one rigid motion of their own. That motion is the head's.
+  // not moved the two are indistinguishable and both enter the map. Once it moves, the solve
+  // either locks onto the larger static part, or (a coil a few cm in front of the forehead)
+  // finds a pose that fits both: a small rotation about an axis through the coil moves the
+  // forehead by about its step while the coil stays put (mri2 robot steps: 1 mm steps read as
+  // 3 mm and 1.3 deg). The observations tell the groups apart whatever the solve did: some are
+  // exactly where their landmark was first seen, others have moved well away. The moved group's
+  // own rigid motion is the head's when it is a separate object, not a patch of the same skin
+  // moving against the rest (a brow raise on a still head looks the same for one frame).
   const size_t n = corr.size();
-  if (n < 16 || sol.inliers.size() != n) return;
+  const int min_group = std::max(config_.pose.min_inliers, 8);
+  if (n < size_t(2 * min_group)) return;
   std::vector<double> r_static(n, -1.0);
-  int inliers_static = 0;
   std::vector<estimation::Correspondence> moved;
+  int still = 0;
   for (size_t k = 0; k < n; ++k) {
     r_static[k] = static_residual_px(corr[k]);
     if (r_static[k] < 0) continue;
-    if (sol.inliers[k] && r_static[k] < 1.0) ++inliers_static;
-    if (!sol.inliers[k] && r_static[k] > 3.0) moved.push_back(corr[k]);
+    if (r_static[k] > 3.0) moved.push_back(corr[k]);
+    // A landmark already seen to follow the head (moving_votes) is never static scene.
+    else if (r_static[k] < 1.0 && db_[size_t(corr[k].landmark_id)].moving_votes < 2) ++still;
   }
-  const int min_group = std::max(config_.pose.min_inliers, 8);
-  if (inliers_static < std::max(min_group, sol.num_inliers / 2)) return;
-  if (static_cast<int>(moved.size()) < min_group) return;
+  if (still < min_group || static_cast<int>(moved.size()) < min_group) return;
   estimation::PnpRansacOptions o;
-  o.threshold_px = config_.pose.absolute_threshold_px;
+  // Tight: with the usual 2 px, a tilted pose that also fits a few coil points that moved (by
+  // mismatch) can beat the head's own motion on the inlier count.
+  o.threshold_px = 0.5 * config_.pose.absolute_threshold_px;
   o.max_iterations = config_.pose.ransac_iterations;
   o.min_inliers = min_group;
-  const auto head = estimation::ransac_pnp(cameras_, moved, o);
-  if (!head.ok() || head.num_inliers < min_group) return;
-  // The static correspondences the head's motion cannot explain leave the solve (and the map).
+  // The previous pose as the first hypothesis, not this frame's solve, which may be the pose
+  // fitting both groups.
+  const auto head = estimation::ransac_pnp(cameras_, moved, o, last_M_);
+  if (!head.ok() || head.num_inliers < std::max<int>(min_group, int(moved.size()) / 2)) return;
+  // The still correspondences the head's motion cannot explain: static scene, or skin that
+  // stayed while the rest moved.
+  std::vector<size_t> statics;
+  for (size_t k = 0; k < n; ++k)
+    if (r_static[k] >= 0 && r_static[k] < 1.0 && db_[size_t(corr[k].landmark_id)].moving_votes < 2 &&
+        estimation::reprojection_error_px(cameras_[size_t(corr[k].camera)], corr[k], head.M) > 3.0)
+      statics.push_back(k);
+  if (static_cast<int>(statics.size()) < min_group) return;
+  // Separate objects: the head's points lie well apart from the still ones (the coil is 3-5 cm
+  // in front of the forehead), while a deforming patch borders skin that stayed (a few mm).
+  std::vector<double> gaps;
+  for (size_t m = 0; m < moved.size(); ++m) {
+    if (!head.inliers[m]) continue;
+    const Eigen::Vector3d& X = db_[size_t(moved[m].landmark_id)].X_static_rig;
+    double best = std::numeric_limits<double>::infinity();
+    for (const size_t k : statics)
+      best = std::min(best, (db_[size_t(corr[k].landmark_id)].X_static_rig - X).squaredNorm());
+    gaps.push_back(std::sqrt(best));
+  }
+  std::nth_element(gaps.begin(), gaps.begin() + long(gaps.size() / 2), gaps.end());
+  if (gaps[gaps.size() / 2] < config_.database.static_gap_m) return;
   std::vector<estimation::Correspondence> corr2;
   std::vector<std::array<int, 2>> corr_feature2;
-  std::vector<int> statics;
-  for (size_t k = 0; k < n; ++k) {
-    if (r_static[k] >= 0 && r_static[k] < 1.0 &&
-        estimation::reprojection_error_px(cameras_[size_t(corr[k].camera)], corr[k], head.M) > 3.0) {
-      statics.push_back(corr[k].landmark_id);
+  for (size_t k = 0, s = 0; k < n; ++k) {
+    if (s < statics.size() && statics[s] == k) {
+      ++s;
       continue;
     }
     corr2.push_back(corr[k]);
@@ -746,10 +792,13 @@ void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& cor
   estimation::PoseSolution sol2;
   estimation::solve_pose(cameras_, corr2, head.M, solver_options(), workspace_, sol2);
   if (!sol2.ok() || sol2.num_inliers < head.num_inliers) return;
+  // The still part leaves the map at once (this stage holds the database lock), so the second
+  // pass does not match it again, and its place is registered: no new landmark there.
+  for (const size_t k : statics)
+    if (db_[size_t(corr[k].landmark_id)].alive) remove_as_static(corr[k].landmark_id, true);
   sol = std::move(sol2);
   corr = std::move(corr2);
   corr_feature = std::move(corr_feature2);
-  static_landmarks = std::move(statics);
 }
 
 FrameResult Tracker::track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features) {
@@ -785,10 +834,7 @@ int Tracker::apply_map_update(MapUpdateJob& job) {
     std::vector<int> indices;
     db_.remap(job.corr_ids, indices);
     for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
-    db_.remap(job.static_ids, job.static_landmarks);
   }
-  for (const int li : job.static_landmarks)
-    if (li >= 0 && size_t(li) < db_.size() && db_[size_t(li)].alive) remove_as_static(li);
   return update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature,
                     job.inliers);
 }
@@ -873,6 +919,9 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.db_match_ms += ms_since(t0);
   }
+  // On the first pass's matches: they were taken around the prediction, so static scene was
+  // matched where it is, while the second pass would look for it where a wrong pose put it.
+  if (solved && config_.database.separate_static_motion) separate_static_scene(corr, corr_feature, sol);
   if (solved) {
     // Second pass with a tight window around the solved pose: recovers matches the wider,
     // prediction-centred window rejected as ambiguous.
@@ -893,16 +942,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.pose_ms += ms_since(t0);
   }
-  std::vector<int> static_landmarks;
-  if (solved && config_.database.separate_static_motion)
-    separate_static_scene(corr, corr_feature, sol, static_landmarks);
   const auto outlier_fraction_of = [&] {
     return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
   };
-  // Not together with the static-scene split: while that one waits for the head to separate,
-  // the head is what looks like a region moving against the solve.
   double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
-  if (solved && config_.pose.region_rejection && !config_.database.separate_static_motion &&
+  if (solved && config_.pose.region_rejection &&
       (!nonrigid_regions_.empty() || outlier_fraction_of() >= config_.pose.region_trigger_outlier_fraction))
     regions_dropped = reject_deforming_regions(frame, features, corr, corr_feature, sol);
 
@@ -989,8 +1033,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     job.db_generation = db_.generation();
     job.corr_ids.resize(corr.size());
     for (size_t k = 0; k < corr.size(); ++k) job.corr_ids[k] = db_[size_t(corr[k].landmark_id)].id;
-    job.static_ids.resize(static_landmarks.size());
-    for (size_t k = 0; k < static_landmarks.size(); ++k) job.static_ids[k] = db_[size_t(static_landmarks[k])].id;
   }
   lock.unlock();
   if (updates_map) {
@@ -1003,7 +1045,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     job.corr = std::move(corr);
     job.corr_feature = std::move(corr_feature);
     job.inliers = std::move(sol.inliers);
-    job.static_landmarks = std::move(static_landmarks);
   }
   update_facial_masks(sol.M);
 }

@@ -55,11 +55,10 @@ struct MapUpdateJob {
   std::vector<estimation::Correspondence> corr;
   std::vector<std::array<int, 2>> corr_feature;
   std::vector<std::uint8_t> inliers;  // per correspondence
-  std::vector<int> static_landmarks;  // found to be static scene: leave the map
   // The database generation the indices above refer to, and the landmarks' ids to map them
   // again if an earlier job compacted the database in between.
   uint64_t db_generation = 0;
-  std::vector<int64_t> corr_ids, static_ids;
+  std::vector<int64_t> corr_ids;
 };
 
 struct FaceLandmark {
@@ -147,7 +146,9 @@ class Tracker {
                  const std::vector<std::array<int, 2>>& corr_feature,
                  const std::vector<std::uint8_t>& inliers);
   // Drops a landmark found to be static scene and registers where it is.
-  void remove_as_static(int index);
+  // `wide`: found by the two-motion split, a separate object: its neighbourhood out to
+  // database.static_gap_m / 2 is static scene too.
+  void remove_as_static(int index, bool wide = false);
   // Facial expressions: finds map regions (cells of pose.region_size_m) whose observations agree
   // on a displacement against the head, drops them worst first and re-solves; then matches
   // again around the new pose without them. Returns the fraction of correspondences dropped.
@@ -161,10 +162,11 @@ class Tracker {
   // Inliers whose landmark is still where it was first seen (within 1 px): static-scene support.
   int static_inliers(const std::vector<estimation::Correspondence>& corr,
                      const std::vector<std::uint8_t>& inliers) const;
-  // Re-solves on the head's correspondences when the solve locked onto static scene.
+  // Two rigid motions among the matches (static scene and head): removes the static part from
+  // the map and re-solves `sol` on the rest.
   void separate_static_scene(std::vector<estimation::Correspondence>& corr,
                              std::vector<std::array<int, 2>>& corr_feature,
-                             estimation::PoseSolution& sol, std::vector<int>& static_landmarks);
+                             estimation::PoseSolution& sol);
   void update_facial_masks(const Eigen::Isometry3d& M);
   // Patch refinement (patch_refine.hpp): moves each correspondence whose landmark has a usable
   // template to where the template aligns.

@@ -178,7 +178,8 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
   Eigen::Vector3d centroid_ref = Eigen::Vector3d::Zero();
   for (const auto& c : corr) {
     if (c.camera < 0 || static_cast<std::size_t>(c.camera) >= cameras.size() ||
-        !c.ideal_px.allFinite() || !c.X_ref_rig.allFinite())
+        !c.ideal_px.allFinite() || !c.X_ref_rig.allFinite() || !(c.weight > 0) ||
+        !std::isfinite(c.weight))
       return;
     centroid_ref += c.X_ref_rig;
   }
@@ -233,10 +234,10 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
       const Correspondence& c = corr[i];
       const Eigen::Vector3d q = M.linear() * (c.X_ref_rig - pivot_ref);
       jacobian_rows(cameras[static_cast<std::size_t>(c.camera)], ws.P_cam[i], q, j0, j1);
-      const double w =
-          weighted ? robust_weight(opt.robust_loss, opt.robust_scale_px, ws.norms[i]) : 1.0;
+      const double w = c.weight *
+          (weighted ? robust_weight(opt.robust_loss, opt.robust_scale_px, ws.norms[i]) : 1.0);
       ne.add(j0, j1, ws.residual[i].data(), w);
-      if (sum_r2) *sum_r2 += ws.residual[i].squaredNorm();
+      if (sum_r2) *sum_r2 += c.weight * ws.residual[i].squaredNorm();
     }
     return ne;
   };
@@ -316,12 +317,20 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
     if (ws.mask[i]) pivot_ref += corr[i].X_ref_rig;
   pivot_ref /= count;
   const Eigen::Vector3d pivot = M * pivot_ref;
-  double sum_r2 = 0;
-  const NormalEquations ne = accumulate(M, pivot_ref, false, &sum_r2);
+  double sum_wr2 = 0, sum_r2 = 0, sum_w = 0;
+  const NormalEquations ne = accumulate(M, pivot_ref, false, &sum_wr2);
   const Matrix6d H = ne.H();
+  for (std::size_t i = 0; i < n; ++i)
+    if (ws.mask[i]) {
+      sum_r2 += ws.residual[i].squaredNorm();
+      sum_w += corr[i].weight;
+    }
   out.rms_px = std::sqrt(sum_r2 / count);
-  // 2n residuals, 6 parameters; the max() keeps the 3-point minimal case finite.
-  out.sigma2_px2 = sum_r2 / std::max(2 * count - 6, 1);
+  // 2n residuals, 6 parameters; the max() keeps the 3-point minimal case finite. With weights,
+  // sigma2 is the variance of unit weight (the covariance is sigma2 H^-1 either way) and the
+  // reported figure is scaled back to the mean weight.
+  const double unit_var = sum_wr2 / std::max(2 * count - 6, 1);
+  out.sigma2_px2 = unit_var * count / std::max(sum_w, 1e-300);
   out.pivot_rig = pivot;
 
   // Jacobi scaling makes the condition number independent of units (rad vs m) and of the
@@ -339,7 +348,7 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
     out.M = M_init;
     return;
   }
-  out.covariance = out.sigma2_px2 * ldlt.solve(Matrix6d::Identity());
+  out.covariance = unit_var * ldlt.solve(Matrix6d::Identity());
   out.M = M;
   out.insufficient_points = count < opt.min_inliers;
   out.status = PoseStatus::ok;

@@ -21,6 +21,10 @@ struct Correspondence {
   Eigen::Vector2d ideal_px = Eigen::Vector2d::Zero();
   Eigen::Vector3d X_ref_rig = Eigen::Vector3d::Zero();
   int landmark_id = -1;
+  // Relative information of the measurement, 1/sigma^2 up to a common factor: a keypoint placed
+  // by template alignment is several times more precise than a detector position. Weights the
+  // normal equations only; the outlier tests look at the pixel residuals.
+  double weight = 1.0;
 };
 
 enum class RobustLoss { none, huber, cauchy };

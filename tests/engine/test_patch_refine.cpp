@@ -98,6 +98,31 @@ TEST(PatchRefine, NoiseCostsAFractionOfAPixelAndTheUncertaintyIsPredicted) {
   std::printf("noisy alignment: %.3f px rms per axis, predicted %.3f px (%d trials)\n", rms, predicted, n);
 }
 
+TEST(PatchRefine, FaintTextureUnderNoiseIsNotTrustedMoreThanItDeserves) {
+  // 2 DN of texture under 2.7 DN of noise (mri2's bare forehead): much of each template's
+  // gradient energy is noise. Measured: 0.57 px rms per axis, predicted 0.33 px; before the
+  // noise correction in align_template the prediction was 0.14 px (4x low), so such alignments
+  // passed the 0.3 px gate and outweighed detector positions in the solve.
+  const PatchGeometry g;
+  const Texture tex(2);
+  double sum2 = 0, predicted2 = 0;
+  int n = 0;
+  for (uint32_t trial = 0; trial < 60; ++trial) {
+    const cv::Mat ref = tex.render(0, 0, 2.0, 2.7, 300 + trial);
+    const cv::Mat cur = tex.render(0.5, -0.25, 2.0, 2.7, 400 + trial);
+    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, g, 0.0, 10.0);
+    if (!a.ok) continue;
+    sum2 += (a.offset - Eigen::Vector2d(0.5, -0.25)).squaredNorm() / 2;
+    predicted2 += a.sigma_px * a.sigma_px;
+    ++n;
+  }
+  ASSERT_GE(n, 10);
+  const double rms = std::sqrt(sum2 / n), predicted = std::sqrt(predicted2 / n);
+  std::printf("faint texture: %.3f px rms per axis, predicted %.3f px (%d of 60 aligned)\n", rms,
+              predicted, n);
+  EXPECT_GT(predicted, 0.45 * rms);
+}
+
 TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {
   const PatchGeometry g;
   const Texture tex(3);

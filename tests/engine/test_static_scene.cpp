@@ -27,6 +27,16 @@ TEST(StaticScene, FindsPointsWithinItsRadiusOnly) {
   EXPECT_FALSE(s.contains({0.10, -0.02, 0.30}));
 }
 
+TEST(StaticScene, PointsOfASeparateObjectCoverTheirSurroundings) {
+  StaticScene s(0.004, 0.0075);
+  s.add({0, 0, 0.14}, /*wide=*/true);  // found by the two-motion split (a coil)
+  s.add({0.05, 0, 0.14});              // found by its votes
+  EXPECT_TRUE(s.contains({0.007, 0, 0.14}));
+  EXPECT_FALSE(s.contains({0.008, 0, 0.14}));
+  EXPECT_TRUE(s.contains({0.0535, 0, 0.14}));
+  EXPECT_FALSE(s.contains({0.0545, 0, 0.14}));
+}
+
 struct Point {
   Eigen::Vector3d X;
   cv::Mat descriptor;

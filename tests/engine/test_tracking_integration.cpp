@@ -2,6 +2,7 @@
 // Kyme 2018 eq. 1 brain-cloud RMSE and the tracked fraction are checked against bounds.
 #include <gtest/gtest.h>
 
+#include <cstdio>
 #include <cstdlib>
 #include <optional>
 
@@ -38,24 +39,26 @@ Outcome render_and_track(const std::string& name, const std::string& sim_args) {
   EXPECT_TRUE(report.ok()) << (report ? "" : report.error().message);
   if (!report || !report->rmse_global_mm) return {};
   std::filesystem::remove_all(dir);
+  std::printf("%s: %.3f mm, %.1f %% tracked\n", name.c_str(), *report->rmse_global_mm,
+              100 * report->tracked_fraction);
   return {*report->rmse_global_mm, report->tracked_fraction};
 }
 
 TEST(TrackingIntegration, Pet4Clinical) {
-  // Measured 0.045 mm over these 12 frames, 0.052 mm over 20 (issue 3 target for pet4
+  // Measured 0.014 mm over these 12 frames, 0.025 mm over 20 (issue 3 target for pet4
   // clinical: 0.20 mm; the bound keeps a margin).
   const auto o = render_and_track("pet4-clin", "--rig pet4 --motion clinical --frames 12 --seed 3");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 0.10);
+  EXPECT_LT(o.rmse_mm, 0.05);
 }
 
 TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
   // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Regression guard at
-  // the current accuracy (0.28 mm measured over these 30 frames, 0.15 mm over 44); the 0.10 mm
+  // the current accuracy (0.23 mm measured over these 30 frames); the 0.10 mm
   // target of issue 3 is not reached yet, nor on the bare default forehead (issue 3 note).
   const auto o = render_and_track("mri2-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5 --skin-detail 0.6");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 0.5);
+  EXPECT_LT(o.rmse_mm, 0.4);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {

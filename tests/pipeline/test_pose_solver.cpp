@@ -2,6 +2,8 @@
 // accuracy and covariance consistency with 0.5 px noise, failure reasons.
 #include <gtest/gtest.h>
 
+#include <cmath>
+#include <cstdio>
 #include <random>
 
 #include "pipeline/estimation/pose_solver.hpp"
@@ -166,6 +168,56 @@ void check_noisy(const Case& c, double max_mm, double max_deg) {
 // need ~8x the correspondences.
 TEST(PoseSolver, Pet4NoisyAccuracyAndCovariance) { check_noisy(pet4_case(), 0.05, 0.04); }
 TEST(PoseSolver, Mri2NoisyAccuracyAndCovariance) { check_noisy(mri2_case(), 0.1, 0.08); }
+
+// Mixed precision, as after patch refinement: a third of the observations are template-aligned
+// (0.1 px), the rest detector positions (0.8 px). Weighted by 1/sigma^2 the solve is several
+// times more accurate than treating them alike, and its covariance still describes its error.
+TEST(PoseSolver, WeightsFollowMeasurementPrecision) {
+  const Case c = mri2_case();
+  const auto cameras = make_pinhole_cameras(c.scene.rig);
+  constexpr int kTrials = 150;
+  PoseWorkspace ws;
+  PoseSolution sol;
+  double sum2_plain = 0, sum2_weighted = 0, predicted2 = 0;
+  for (int t = 0; t < kTrials; ++t) {
+    auto data = test::make_correspondences(c.scene, c.M_true, 200, 0.0, 0.0,
+                                           5000 + static_cast<std::uint64_t>(t));
+    std::mt19937_64 rng(77 + static_cast<std::uint64_t>(t));
+    std::normal_distribution<double> gauss(0.0, 1.0);
+    for (std::size_t i = 0; i < data.corr.size(); ++i) {
+      const double sigma = i % 3 == 0 ? 0.1 : 0.8;
+      data.corr[i].ideal_px += sigma * Eigen::Vector2d(gauss(rng), gauss(rng));
+      data.corr[i].weight = 1.0 / (sigma * sigma);
+    }
+    solve_pose(cameras, data.corr, c.M_init, PoseSolverOptions{}, ws, sol);
+    ASSERT_TRUE(sol.ok());
+    sum2_weighted += std::pow(head_error_m(c, sol.M) * 1e3, 2);
+    Eigen::Matrix<double, 3, 6> G;
+    G << -skew(c.scene.head_center - sol.pivot_rig), Eigen::Matrix3d::Identity();
+    predicted2 += (G * sol.covariance * G.transpose()).trace() * 1e6;
+    for (auto& k : data.corr) k.weight = 1.0;
+    solve_pose(cameras, data.corr, c.M_init, PoseSolverOptions{}, ws, sol);
+    ASSERT_TRUE(sol.ok());
+    sum2_plain += std::pow(head_error_m(c, sol.M) * 1e3, 2);
+  }
+  const double rms_weighted = std::sqrt(sum2_weighted / kTrials);
+  const double rms_plain = std::sqrt(sum2_plain / kTrials);
+  const double rms_predicted = std::sqrt(predicted2 / kTrials);
+  std::printf("head centre error: weighted %.4f mm, unweighted %.4f mm, predicted %.4f mm\n",
+              rms_weighted, rms_plain, rms_predicted);
+  EXPECT_LT(rms_weighted, 0.6 * rms_plain);
+  EXPECT_GT(rms_predicted, 0.6 * rms_weighted);
+  EXPECT_LT(rms_predicted, 1.6 * rms_weighted);
+}
+
+TEST(PoseSolver, RejectsNonPositiveWeights) {
+  const Case c = pet4_case();
+  auto data = test::make_correspondences(c.scene, c.M_true, 50, 0.0, 0.0, 9);
+  data.corr[3].weight = 0;
+  EXPECT_EQ(solve_pose(c.scene.rig, data.corr, c.M_init).status, PoseStatus::invalid_input);
+  data.corr[3].weight = std::nan("");
+  EXPECT_EQ(solve_pose(c.scene.rig, data.corr, c.M_init).status, PoseStatus::invalid_input);
+}
 
 TEST(PoseSolver, FailureReasonsAndPointFloor) {
   const Case c = pet4_case();
