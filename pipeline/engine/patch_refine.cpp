@@ -149,7 +149,8 @@ PatchAlignment align_template(const uint8_t* templ, const uint8_t* patch, const 
   // does not locate anything: the residual gives that noise (e2 ~ 2 n s^2 with s^2 the noise
   // variance per image in the normalised units), central differences carry s^2 / 2 of it per
   // pixel and axis, so e2 / 4 of each diagonal of H is noise. Without that correction the
-  // predicted sigma on mri2's bare forehead was 0.1-0.3 px against 0.3-1.3 px measured.
+  // prediction for 2 DN of texture under 2.7 DN of noise was 0.14 px against 0.57 px measured;
+  // with it 0.33 px (tests/engine/test_patch_refine.cpp).
   const double signal_eig = min_eig - 0.25 * e2;
   if (signal_eig <= 1e-3 * n) {
     result.failure = PatchAlignment::Failure::low_correlation;

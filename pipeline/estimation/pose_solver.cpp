@@ -326,9 +326,9 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
       sum_w += corr[i].weight;
     }
   out.rms_px = std::sqrt(sum_r2 / count);
-  // 2n residuals, 6 parameters; the max() keeps the 3-point minimal case finite. With weights,
-  // sigma2 is the variance of unit weight (the covariance is sigma2 H^-1 either way) and the
-  // reported figure is scaled back to the mean weight.
+  // 2n residuals, 6 parameters; the max() keeps the 3-point minimal case finite. The covariance
+  // is the variance of unit weight times (J^T W J)^-1; sigma2_px2 reports that variance at the
+  // inliers' mean weight (plain sum r^2 / (2n - 6) when all weights are equal).
   const double unit_var = sum_wr2 / std::max(2 * count - 6, 1);
   out.sigma2_px2 = unit_var * count / std::max(sum_w, 1e-300);
   out.pivot_rig = pivot;

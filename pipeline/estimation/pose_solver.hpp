@@ -81,7 +81,7 @@ struct PoseSolution {
   std::vector<std::uint8_t> inliers;  // per correspondence, 1 = used in the final pose
   int num_inliers = 0;
   double rms_px = 0;     // RMS reprojection error of the inliers (norm of the 2D residual)
-  double sigma2_px2 = 0;  // residual variance per coordinate: sum r^2 / (2n - 6)
+  double sigma2_px2 = 0;  // residual variance per coordinate: sum w r^2 / (2n - 6) / mean w
   // Covariance of the left perturbation about `pivot_rig`: the true motion is
   // C exp([omega; v]) C^-1 M with C the translation to the pivot (the inliers' centroid now);
   // omega in rad about rig axes, v in m (the pivot's displacement). sigma2 (J^T J)^-1.
