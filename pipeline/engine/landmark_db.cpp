@@ -3,6 +3,7 @@
 
 #include <algorithm>
 #include <array>
+#include <cmath>
 #include <cstring>
 #include <fstream>
 #include <limits>
@@ -123,7 +124,9 @@ void LandmarkDatabase::knn2(const cv::Mat& queries, std::vector<std::array<Neigh
 
 namespace {
 constexpr char kMagic[8] = {'H', 'T', 'L', 'M', 'D', 'B', '\0', '\0'};
-constexpr uint32_t kVersion = 1;
+// 1: landmarks and descriptors; 2: and each landmark's image templates.
+constexpr uint32_t kVersion = 2;
+constexpr size_t kMaxTemplatePixels = 41 * 41;  // patch_radius_px <= 20
 
 template <typename T>
 void put(std::ofstream& out, const T& v) {
@@ -154,6 +157,15 @@ Result<void> LandmarkDatabase::save(const std::filesystem::path& file) const {
     for (int r = 0; r < l.desc_count; ++r)
       out.write(reinterpret_cast<const char*>(descriptors_.ptr<float>(l.desc_begin + r)),
                 static_cast<std::streamsize>(sizeof(float) * size_t(dims_)));
+    put(out, static_cast<uint8_t>(std::min<size_t>(l.templates.size(), 255)));
+    for (size_t t = 0; t < l.templates.size() && t < 255; ++t) {
+      const auto& tp = l.templates[t];
+      put(out, static_cast<int32_t>(tp.camera));
+      for (double q : {tp.q_M.w(), tp.q_M.x(), tp.q_M.y(), tp.q_M.z(), tp.offset_px.x(), tp.offset_px.y()})
+        put(out, q);
+      put(out, static_cast<uint32_t>(tp.pixels.size()));
+      out.write(reinterpret_cast<const char*>(tp.pixels.data()), static_cast<std::streamsize>(tp.pixels.size()));
+    }
   }
   out.close();
   if (!out) return make_error(file.string() + ": write failed (disk full?)");
@@ -174,7 +186,7 @@ Result<LandmarkDatabase> LandmarkDatabase::load(const std::filesystem::path& fil
   int64_t next_id = 0;
   if (!get(in, version) || !get(in, dims) || !get(in, count) || !get(in, next_id))
     return make_error(file.string() + ": truncated header");
-  if (version != kVersion)
+  if (version < 1 || version > kVersion)
     return make_error(file.string() + ": unsupported database version " + std::to_string(version));
   if (dims == 0 || dims > 1024) return make_error(file.string() + ": bad descriptor size");
   if (count > 100000000) return make_error(file.string() + ": implausible landmark count");
@@ -201,6 +213,32 @@ Result<LandmarkDatabase> LandmarkDatabase::load(const std::filesystem::path& fil
     l.matched = v[3];
     l.inliers = v[4];
     l.multi_matches = v[5];
+    if (version < 2) continue;
+    uint8_t n_templates = 0;
+    if (!get(in, n_templates))
+      return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));
+    for (int t = 0; t < n_templates; ++t) {
+      Landmark::Template tp;
+      int32_t camera = -1;
+      double q[6];
+      uint32_t n_pixels = 0;
+      bool tok = get(in, camera);
+      for (double& x : q) tok = tok && get(in, x);
+      tok = tok && get(in, n_pixels);
+      if (!tok) return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));
+      const Eigen::Quaterniond qm(q[0], q[1], q[2], q[3]);
+      if (camera < 0 || camera > 255 || n_pixels == 0 || n_pixels > kMaxTemplatePixels ||
+          !qm.coeffs().allFinite() || std::abs(qm.norm() - 1) > 1e-6 || !std::isfinite(q[4]) ||
+          !std::isfinite(q[5]))
+        return make_error(file.string() + ": corrupt template of landmark " + std::to_string(i));
+      tp.camera = camera;
+      tp.q_M = qm;
+      tp.offset_px = Eigen::Vector2d(q[4], q[5]);
+      tp.pixels.resize(n_pixels);
+      if (!in.read(reinterpret_cast<char*>(tp.pixels.data()), n_pixels))
+        return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));
+      l.templates.push_back(std::move(tp));
+    }
   }
   db.next_id_ = next_id;
   return db;

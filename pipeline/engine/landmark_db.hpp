@@ -33,7 +33,8 @@ struct Landmark {
   Eigen::Vector3d X_static_rig = Eigen::Vector3d::Zero();
   bool has_static_ref = false;
   // Image templates around its keypoint (patch_refine.hpp), per camera, from the frame that
-  // defined the landmark or its first match in that camera. Not saved.
+  // defined the landmark or its first match in that camera. Saved (database version 2): a
+  // reloaded map keeps its observations at template accuracy.
   struct Template {
     int camera = -1;
     Eigen::Quaterniond q_M = Eigen::Quaterniond::Identity();  // head rotation when taken

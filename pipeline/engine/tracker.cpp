@@ -223,6 +223,13 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
   auto db = LandmarkDatabase::load(file);
   if (!db) return db.error();
+  // Templates cut with another patch radius, or for a camera this rig does not have, are
+  // dropped: those landmarks take new ones from their first matches, as in a version-1 map.
+  const size_t template_pixels = size_t(patch_geometry_.template_size()) * size_t(patch_geometry_.template_size());
+  for (size_t i = 0; i < db->size(); ++i)
+    std::erase_if((*db)[i].templates, [&](const Landmark::Template& t) {
+      return t.pixels.size() != template_pixels || size_t(t.camera) >= rig_.cameras.size();
+    });
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
   static_scene_.clear();

@@ -1,6 +1,7 @@
 #include <gtest/gtest.h>
 
 #include <fstream>
+#include <iterator>
 #include <random>
 
 #include "pipeline/engine/landmark_db.hpp"
@@ -39,6 +40,49 @@ TEST(LandmarkDatabase, SaveLoadRoundTripAndCompaction) {
     EXPECT_EQ(db[i].desc_count, (*loaded)[i].desc_count);
   }
   EXPECT_EQ(cv::norm(db.descriptors(), loaded->descriptors(), cv::NORM_INF), 0.0);
+}
+
+TEST(LandmarkDatabase, TemplatesAreSavedAndChecked) {
+  std::mt19937 rng(5);
+  LandmarkDatabase db;
+  for (int i = 0; i < 4; ++i) db.add(Eigen::Vector3d(i, 1, 2), random_descriptors(1, rng), i);
+  Landmark::Template t;
+  t.camera = 1;
+  t.q_M = Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitY()));
+  t.offset_px = {0.25, -0.5};
+  t.pixels.resize(15 * 15);
+  for (size_t k = 0; k < t.pixels.size(); ++k) t.pixels[k] = uint8_t(k * 7);
+  db[2].templates.push_back(t);
+  t.camera = 0;
+  db[2].templates.push_back(t);
+  const auto dir = test::temp_dir("lmdb-tpl");
+  ASSERT_TRUE(db.save(dir / "db.bin").ok());
+  auto loaded = LandmarkDatabase::load(dir / "db.bin");
+  ASSERT_TRUE(loaded.ok()) << loaded.error().message;
+  EXPECT_TRUE((*loaded)[0].templates.empty());
+  ASSERT_EQ((*loaded)[2].templates.size(), 2u);
+  const auto& u = (*loaded)[2].templates[0];
+  EXPECT_EQ(u.camera, 1);
+  EXPECT_LT(u.q_M.angularDistance(t.q_M), 1e-12);
+  EXPECT_EQ(u.offset_px, t.offset_px);
+  EXPECT_EQ(u.pixels, t.pixels);
+  EXPECT_EQ((*loaded)[2].templates[1].camera, 0);
+  // A template whose rotation is not a unit quaternion is corruption, named as such.
+  {
+    std::fstream f(dir / "db.bin", std::ios::in | std::ios::out | std::ios::binary);
+    std::string bytes((std::istreambuf_iterator<char>(f)), {});
+    // Landmark 2's first template starts after three landmarks of (8 + 24 + 28 + 512) bytes, its
+    // own 572 and the template count; past the header (8 + 4 + 4 + 8 + 8).
+    const size_t header = 32, record = 8 + 24 + 28 + 512;
+    const size_t q_w = header + 2 * (record + 1) + record + 1 + 4;
+    f.seekp(long(q_w));
+    const double bad = 3.0;
+    f.write(reinterpret_cast<const char*>(&bad), sizeof bad);
+  }
+  auto corrupt = LandmarkDatabase::load(dir / "db.bin");
+  ASSERT_FALSE(corrupt.ok());
+  EXPECT_NE(corrupt.error().message.find("corrupt template of landmark 2"), std::string::npos)
+      << corrupt.error().message;
 }
 
 TEST(LandmarkDatabase, IndicesFromBeforeACompactionAreMappedThroughIds) {
