@@ -745,14 +745,17 @@ void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& cor
   const int min_group = std::max(config_.pose.min_inliers, 8);
   if (n < size_t(2 * min_group)) return;
   std::vector<double> r_static(n, -1.0);
+  // Where its landmark was first seen; a landmark already seen to follow the head
+  // (moving_votes) is never static scene.
+  const auto is_still = [&](size_t k) {
+    return r_static[k] >= 0 && r_static[k] < 1.0 && db_[size_t(corr[k].landmark_id)].moving_votes < 2;
+  };
   std::vector<estimation::Correspondence> moved;
   int still = 0;
   for (size_t k = 0; k < n; ++k) {
     r_static[k] = static_residual_px(corr[k]);
-    if (r_static[k] < 0) continue;
     if (r_static[k] > 3.0) moved.push_back(corr[k]);
-    // A landmark already seen to follow the head (moving_votes) is never static scene.
-    else if (r_static[k] < 1.0 && db_[size_t(corr[k].landmark_id)].moving_votes < 2) ++still;
+    else if (is_still(k)) ++still;
   }
   if (still < min_group || static_cast<int>(moved.size()) < min_group) return;
   estimation::PnpRansacOptions o;
@@ -769,7 +772,7 @@ void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& cor
   // stayed while the rest moved.
   std::vector<size_t> statics;
   for (size_t k = 0; k < n; ++k)
-    if (r_static[k] >= 0 && r_static[k] < 1.0 && db_[size_t(corr[k].landmark_id)].moving_votes < 2 &&
+    if (is_still(k) &&
         estimation::reprojection_error_px(cameras_[size_t(corr[k].camera)], corr[k], head.M) > 3.0)
       statics.push_back(k);
   if (static_cast<int>(statics.size()) < min_group) return;

@@ -226,7 +226,7 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
   // Normal equations over the current inliers, linearised about M with the perturbation pivot
   // M * pivot_ref (Y - pivot = R_M (X_ref - pivot_ref)).
   const auto accumulate = [&](const Eigen::Isometry3d& M, const Eigen::Vector3d& pivot_ref,
-                              bool weighted, double* sum_r2) {
+                              bool weighted, double* sum_wr2) {
     NormalEquations ne;
     double j0[6], j1[6];
     for (std::size_t i = 0; i < n; ++i) {
@@ -237,7 +237,7 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
       const double w = c.weight *
           (weighted ? robust_weight(opt.robust_loss, opt.robust_scale_px, ws.norms[i]) : 1.0);
       ne.add(j0, j1, ws.residual[i].data(), w);
-      if (sum_r2) *sum_r2 += c.weight * ws.residual[i].squaredNorm();
+      if (sum_wr2) *sum_wr2 += c.weight * ws.residual[i].squaredNorm();
     }
     return ne;
   };

@@ -72,30 +72,46 @@ TEST(PatchRefine, RecoversSubPixelShiftsOfLowContrastTexture) {
   }
 }
 
-TEST(PatchRefine, NoiseCostsAFractionOfAPixelAndTheUncertaintyIsPredicted) {
-  // 6 DN of texture under the simulator's sensor noise (about 2.7 DN at mid grey): both the
-  // template and the new patch are noisy, as in tracking.
+// Aligns noisy renders of the same texture shifted by (0.5, -0.25) px, both template and patch
+// with fresh noise, as in tracking: the RMS error per axis and the RMS predicted sigma of the
+// alignments accepted.
+struct NoisyTrials {
+  double rms = 0, predicted = 0;
+  int aligned = 0;
+};
+NoisyTrials noisy_trials(const Texture& tex, double contrast_dn, int trials, uint32_t seed,
+                         double min_zncc = 0.5, double max_sigma = 0.3) {
   const PatchGeometry g;
-  const Texture tex(2);
+  const Eigen::Vector2d shift(0.5, -0.25);
   double sum2 = 0, predicted2 = 0;
-  int n = 0;
-  for (uint32_t trial = 0; trial < 40; ++trial) {
-    const cv::Mat ref = tex.render(0, 0, 6.0, 2.7, 100 + trial);
-    const cv::Mat cur = tex.render(0.5, -0.25, 6.0, 2.7, 200 + trial);
-    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, g);
+  NoisyTrials out;
+  for (int trial = 0; trial < trials; ++trial) {
+    const cv::Mat ref = tex.render(0, 0, contrast_dn, 2.7, seed + uint32_t(trial));
+    const cv::Mat cur = tex.render(shift.x(), shift.y(), contrast_dn, 2.7, seed + 100 + uint32_t(trial));
+    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, g, min_zncc, max_sigma);
     if (!a.ok) continue;
-    sum2 += (a.offset - Eigen::Vector2d(0.5, -0.25)).squaredNorm() / 2;
+    sum2 += (a.offset - shift).squaredNorm() / 2;
     predicted2 += a.sigma_px * a.sigma_px;
-    ++n;
+    ++out.aligned;
   }
-  ASSERT_GE(n, 36);
-  const double rms = std::sqrt(sum2 / n), predicted = std::sqrt(predicted2 / n);
-  EXPECT_LT(rms, 0.2);  // the detector's own positions scatter by ~0.5-1 px on such texture
+  if (out.aligned > 0) {
+    out.rms = std::sqrt(sum2 / out.aligned);
+    out.predicted = std::sqrt(predicted2 / out.aligned);
+  }
+  return out;
+}
+
+TEST(PatchRefine, NoiseCostsAFractionOfAPixelAndTheUncertaintyIsPredicted) {
+  // 6 DN of texture under the simulator's sensor noise (about 2.7 DN at mid grey).
+  const NoisyTrials t = noisy_trials(Texture(2), 6.0, 40, 100);
+  ASSERT_GE(t.aligned, 36);
+  EXPECT_LT(t.rms, 0.2);  // the detector's own positions scatter by ~0.5-1 px on such texture
   // sigma_px (larger axis, from the residual) tracks the error within a factor of 2-3: the
   // interpolation correlates neighbouring residuals, so it reads low.
-  EXPECT_GT(predicted, 0.4 * rms);
-  EXPECT_LT(predicted, 3.0 * rms);
-  std::printf("noisy alignment: %.3f px rms per axis, predicted %.3f px (%d trials)\n", rms, predicted, n);
+  EXPECT_GT(t.predicted, 0.4 * t.rms);
+  EXPECT_LT(t.predicted, 3.0 * t.rms);
+  std::printf("noisy alignment: %.3f px rms per axis, predicted %.3f px (%d trials)\n", t.rms, t.predicted,
+              t.aligned);
 }
 
 TEST(PatchRefine, FaintTextureUnderNoiseIsNotTrustedMoreThanItDeserves) {
@@ -103,24 +119,11 @@ TEST(PatchRefine, FaintTextureUnderNoiseIsNotTrustedMoreThanItDeserves) {
   // gradient energy is noise. Measured: 0.57 px rms per axis, predicted 0.33 px; before the
   // noise correction in align_template the prediction was 0.14 px (4x low), so such alignments
   // passed the 0.3 px gate and outweighed detector positions in the solve.
-  const PatchGeometry g;
-  const Texture tex(2);
-  double sum2 = 0, predicted2 = 0;
-  int n = 0;
-  for (uint32_t trial = 0; trial < 60; ++trial) {
-    const cv::Mat ref = tex.render(0, 0, 2.0, 2.7, 300 + trial);
-    const cv::Mat cur = tex.render(0.5, -0.25, 2.0, 2.7, 400 + trial);
-    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, g, 0.0, 10.0);
-    if (!a.ok) continue;
-    sum2 += (a.offset - Eigen::Vector2d(0.5, -0.25)).squaredNorm() / 2;
-    predicted2 += a.sigma_px * a.sigma_px;
-    ++n;
-  }
-  ASSERT_GE(n, 10);
-  const double rms = std::sqrt(sum2 / n), predicted = std::sqrt(predicted2 / n);
-  std::printf("faint texture: %.3f px rms per axis, predicted %.3f px (%d of 60 aligned)\n", rms,
-              predicted, n);
-  EXPECT_GT(predicted, 0.45 * rms);
+  const NoisyTrials t = noisy_trials(Texture(2), 2.0, 60, 300, 0.0, 10.0);
+  ASSERT_GE(t.aligned, 10);
+  std::printf("faint texture: %.3f px rms per axis, predicted %.3f px (%d of 60 aligned)\n", t.rms,
+              t.predicted, t.aligned);
+  EXPECT_GT(t.predicted, 0.45 * t.rms);
 }
 
 TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {
