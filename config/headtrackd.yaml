@@ -11,7 +11,7 @@ detector:
   # SIFT layers per octave range [1, 8]
   octave_layers: 3
   # SIFT contrast threshold range [0.001, 0.2]
-  contrast_threshold: 0.02
+  contrast_threshold: 0.005
   # SIFT edge threshold range [1, 100]
   edge_threshold: 10
   # SIFT base blur [px] range [0.5, 5]
@@ -34,6 +34,8 @@ masks:
   volume_center_m: [0, 0, 0]
   # sphere radius (sphere; auto: around the point the views converge on, then the map, at most half the working distance) [m] range [0.01, 100]
   volume_radius_m: 0.1
+  # auto on a converging rig: no new landmark nearer the cameras than the volume's centre by more than this fraction of the working distance (keeps a head coil in front of the face out); 0 = no limit range [0, 10]
+  volume_near_fraction: 0.15
 
 cross_view:
   # ratio test between views range [0.1, 1]

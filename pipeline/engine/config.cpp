@@ -19,6 +19,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("masks.volume", &masks.volume, {"auto", "sphere", "none"}, "working-volume gate for new landmarks");
   s.add("masks.volume_center_m", &masks.volume_center_m, -100, 100, 3, 3, "m", "sphere centre in the rig frame (volume: sphere)");
   s.add("masks.volume_radius_m", &masks.volume_radius_m, 0.01, 100, "m", "sphere radius (sphere; auto: around the point the views converge on, then the map, at most half the working distance)");
+  s.add("masks.volume_near_fraction", &masks.volume_near_fraction, 0, 10, "", "auto on a converging rig: no new landmark nearer the cameras than the volume's centre by more than this fraction of the working distance (keeps a head coil in front of the face out); 0 = no limit");
 
   s.add("cross_view.ratio", &cross_view.ratio, 0.1, 1.0, "", "ratio test between views");
   s.add("cross_view.epipolar_px", &cross_view.epipolar_px, 0.1, 50, "px", "epipolar distance limit");

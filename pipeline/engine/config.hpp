@@ -13,7 +13,10 @@ struct DetectorConfig {
   std::string type = "sift";
   int max_features = 2000;          // per image, strongest kept (0 = all)
   int octave_layers = 3;            // Lowe 2004
-  double contrast_threshold = 0.02;  // lower than Lowe's 0.04: skin texture is low contrast
+  // Well below Lowe's 0.04: bare forehead skin is faint (mri2 at 0.02: ~5 forehead landmarks in
+  // the first frame, at 0.005: ~60). Where texture is rich the max_features cap picks the
+  // strongest anyway (pet4: the same features, ~20 % slower detection).
+  double contrast_threshold = 0.005;
   double edge_threshold = 10;
   double sigma = 1.6;
 };
@@ -31,6 +34,11 @@ struct MaskConfig {
   std::string volume = "auto";
   std::vector<double> volume_center_m{0, 0, 0};
   double volume_radius_m = 0.10;  // a head fits in ~0.1 m around where the views converge
+  // "auto" on a converging rig: no new landmark nearer the cameras than the volume's centre by
+  // more than this fraction of the working distance. The head's surface lies around the point
+  // the views converge on; structure well in front of it is the mount (an MRI head coil 3-5 cm
+  // in front of the forehead at 8 cm). 0 = no such limit.
+  double volume_near_fraction = 0.15;
 };
 
 struct CrossViewConfig {

@@ -71,6 +71,13 @@ Tracker::Tracker(Rig rig, EngineConfig config)
       for (const auto& cam : rig_.cameras) d += (cam.center_rig() - *volume_center_rig_).norm();
       d /= double(rig_.cameras.size());
       volume_radius_m_ = std::min(volume_radius_m_, 0.5 * d);
+      // The sphere alone still holds the coil's window rim there (33-45 mm from the point the
+      // views converge on, radius 39 mm); a few coil points in the solve pull the forehead's weak
+      // tilt mode (mri2 robot steps: 1 mm steps read as 2 mm).
+      Eigen::Vector3d v = Eigen::Vector3d::Zero();
+      for (const auto& cam : rig_.cameras) v += (*volume_center_rig_ - cam.center_rig()).normalized();
+      volume_view_dir_ = v.normalized();
+      if (config_.masks.volume_near_fraction > 0) volume_near_m_ = config_.masks.volume_near_fraction * d;
     }
   }
   if (config_.masks.volume == "sphere")
@@ -366,8 +373,12 @@ bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M
   const auto& mode = config_.masks.volume;
   if (mode == "none" || !volume_center_rig_) return true;
   const double r = volume_radius_m_;
-  if (mode == "auto" && db_.alive_count() > 0) return (X_rig - M * map_centroid_ref_).norm() <= r;
-  return (X_rig - *volume_center_rig_).norm() <= r;
+  if (mode == "sphere") return (X_rig - *volume_center_rig_).norm() <= r;
+  // Auto: around the convergence point until the map exists, then around the map's centre.
+  const Eigen::Vector3d centre = db_.alive_count() > 0 ? Eigen::Vector3d(M * map_centroid_ref_)
+                                                       : *volume_center_rig_;
+  const Eigen::Vector3d d = X_rig - centre;
+  return d.norm() <= r && d.dot(volume_view_dir_) >= -volume_near_m_;
 }
 
 namespace {
@@ -991,8 +1002,13 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   }
 
   // Pose-jump gate (ancestor: 10 deg / 20 mm per frame), on the displacement of the map's centre
-  // so the limit does not depend on where the rig origin is.
-  if (last_good_frame_ >= 0 && gap <= 5 && !(result.flags & kFlagRelocalized)) {
+  // so the limit does not depend on where the rig origin is. A relocalised pose is exempt when
+  // its support is broad: the head may be back from a turn the frames between did not follow
+  // (pet4 leave-pair: 150 mm and 50 deg in 4 frames, 103 inliers). With few inliers it is gated
+  // too: a few blurred matches in a fast turn can agree on a wrong pose (14 inliers, 26 mm off).
+  const bool broad_relocalisation =
+      (result.flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
+  if (last_good_frame_ >= 0 && gap <= 5 && !broad_relocalisation) {
     const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
     const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;

@@ -8,6 +8,7 @@
 #include <atomic>
 #include <cstdint>
 #include <deque>
+#include <limits>
 #include <memory>
 #include <mutex>
 #include <optional>
@@ -198,6 +199,10 @@ class Tracker {
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists
   double volume_radius_m_ = 0.15;
+  // Auto volume of a converging rig: the mean viewing direction and how far in front of the
+  // centre (along it, towards the cameras) a new landmark may lie (config volume_near_fraction).
+  Eigen::Vector3d volume_view_dir_ = Eigen::Vector3d::UnitZ();
+  double volume_near_m_ = std::numeric_limits<double>::infinity();
   Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
   estimation::PoseWorkspace workspace_;
   PatchGeometry patch_geometry_;

@@ -53,12 +53,22 @@ TEST(TrackingIntegration, Pet4Clinical) {
 }
 
 TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
-  // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Regression guard at
-  // the current accuracy (0.23 mm measured over these 30 frames); the 0.10 mm
-  // target of issue 3 is not reached yet, nor on the bare default forehead (issue 3 note).
+  // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Measured 0.095 mm
+  // over these 30 frames (issue 3 target 0.10 mm; 0.23 mm before the coil was kept out).
   const auto o = render_and_track("mri2-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5 --skin-detail 0.6");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 0.4);
+  EXPECT_LT(o.rmse_mm, 0.2);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsKeepTheCoilOut) {
+  // The bare forehead behind the coil's window: the coil rim 3-5 cm in front of the forehead
+  // must stay out of the map (the working volume's near limit), and the faint skin needs the
+  // low detector threshold. Measured 0.32 mm over these 30 frames; before both, 1 mm steps read
+  // as 2 mm or the pose held to the coil (5.8 mm over 44 frames). Issue 3's 0.10 mm is not
+  // reached on the bare forehead.
+  const auto o = render_and_track("mri2-bare-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5");
+  EXPECT_EQ(o.tracked, 1.0);
+  EXPECT_LT(o.rmse_mm, 0.5);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
