@@ -54,7 +54,8 @@ TEST(TrackingIntegration, Pet4Clinical) {
 
 TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
   // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Measured 0.095 mm
-  // over these 30 frames (issue 3 target 0.10 mm; 0.23 mm before the coil was kept out).
+  // over these 30 frames (issue 3 target 0.10 mm; 0.23 mm before the coil was kept out of the
+  // map and the detector threshold lowered).
   const auto o = render_and_track("mri2-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5 --skin-detail 0.6");
   EXPECT_EQ(o.tracked, 1.0);
   EXPECT_LT(o.rmse_mm, 0.2);
