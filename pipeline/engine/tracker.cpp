@@ -373,11 +373,10 @@ bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M
   const auto& mode = config_.masks.volume;
   if (mode == "none" || !volume_center_rig_) return true;
   const double r = volume_radius_m_;
-  if (mode == "sphere") return (X_rig - *volume_center_rig_).norm() <= r;
-  // Auto: around the convergence point until the map exists, then around the map's centre.
-  const Eigen::Vector3d centre = db_.alive_count() > 0 ? Eigen::Vector3d(M * map_centroid_ref_)
-                                                       : *volume_center_rig_;
-  const Eigen::Vector3d d = X_rig - centre;
+  if (mode == "sphere" || db_.alive_count() == 0) return (X_rig - *volume_center_rig_).norm() <= r;
+  // Auto, once the map exists: around the map's centre, and not far in front of it (the
+  // first frame's share of this test is in initialise_map).
+  const Eigen::Vector3d d = X_rig - M * map_centroid_ref_;
   return d.norm() <= r && d.dot(volume_view_dir_) >= -volume_near_m_;
 }
 
@@ -412,6 +411,21 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   std::vector<const Track*> keep;
   for (const auto& t : tracks)
     if (in_volume(t.X_rig, Eigen::Isometry3d::Identity())) keep.push_back(&t);
+  // The near limit of the auto volume, taken from the median depth of what the views see: the
+  // point they converge on may lie on the face (mri2) or deep inside the head (pet4, 7-9 cm
+  // behind the face), while the coil is a minority a few cm in front of the skin.
+  if (config_.masks.volume == "auto" && volume_center_rig_ && std::isfinite(volume_near_m_) &&
+      !keep.empty()) {
+    std::vector<double> depth;
+    for (const Track* t : keep) depth.push_back((t->X_rig - *volume_center_rig_).dot(volume_view_dir_));
+    std::vector<double> sorted = depth;
+    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
+    const double limit = sorted[sorted.size() / 2] - volume_near_m_;
+    std::vector<const Track*> near_kept;
+    for (size_t k = 0; k < keep.size(); ++k)
+      if (depth[k] >= limit) near_kept.push_back(keep[k]);
+    keep = std::move(near_kept);
+  }
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {

@@ -4,6 +4,10 @@
 // configuration and control input.
 #include <gtest/gtest.h>
 
+#include <algorithm>
+#include <chrono>
+#include <fstream>
+#include <iterator>
 #include <mutex>
 #include <nlohmann/json.hpp>
 #include <set>
@@ -331,7 +335,16 @@ TEST(Daemon, ControlCommandsAndGarbageInput) {
   EXPECT_TRUE(std::filesystem::exists(db));
   const auto rec = run.dir / "rec";
   EXPECT_NE(ctl(run.socket(), "record start " + rec.string()).find("ok"), std::string::npos);
+  // Until a few frame sets are in (the recorder flushes poses.csv when idle): the rate depends
+  // on the machine's load, so a fixed wait recorded only 3 on a busy 2-core machine.
+  const auto rows = [&] {
+    std::ifstream in(rec / "poses.csv");
+    return std::count(std::istreambuf_iterator<char>(in), std::istreambuf_iterator<char>(), '\n');
+  };
   std::this_thread::sleep_for(1500ms);
+  for (auto until = std::chrono::steady_clock::now() + 15s;
+       rows() < 8 && std::chrono::steady_clock::now() < until;)
+    std::this_thread::sleep_for(200ms);
   EXPECT_NE(ctl(run.socket(), "record stop").find("ok"), std::string::npos);
   auto recorded = load_dataset(rec);
   ASSERT_TRUE(recorded.ok()) << recorded.error().message;
