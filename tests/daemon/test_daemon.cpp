@@ -150,8 +150,11 @@ TEST(Daemon, MaxPaceReplayPublishesEveryPoseAccuratelyAndExitsAtTheEnd) {
 TEST(Daemon, NotifySequenceReadyBeforeWatchdogStatusAndCleanStop) {
   DaemonRun run(concat({set("replay.loop=true"), set("udp.enabled=false"), set("daemon.status_interval_s=0.2")}));
   NotifyListener notify(run.dir / "notify.sock");
-  DaemonProcess d(run.args, {notify.env(), "WATCHDOG_USEC=1000000"}, run.dir / "log");
-  std::this_thread::sleep_for(4s);
+  // A 2 s watchdog: one progress-gated ping per second. With 1 s, a ping needs a pose every
+  // 0.5 s, which a busy 2-core machine running another test beside it does not always deliver
+  // (mri2 frame sets take ~0.2 s alone).
+  DaemonProcess d(run.args, {notify.env(), "WATCHDOG_USEC=2000000"}, run.dir / "log");
+  std::this_thread::sleep_for(5s);
   const auto t_term = std::chrono::steady_clock::now();
   d.signal(SIGTERM);
   const auto rc = d.wait(5s);
@@ -176,7 +179,7 @@ TEST(Daemon, NotifySequenceReadyBeforeWatchdogStatusAndCleanStop) {
   ASSERT_GE(ready, 0) << all;
   ASSERT_GE(first_watchdog, 0) << all;
   EXPECT_LT(ready, first_watchdog) << all;
-  EXPECT_GE(watchdogs, 3) << all;  // 4 s at one ping per 0.5 s while tracking
+  EXPECT_GE(watchdogs, 3) << all;  // 5 s at one ping per second while tracking
   EXPECT_GE(status, 3) << all;
   EXPECT_GT(stopping, ready) << all;
 }
