@@ -14,7 +14,7 @@ struct DetectorConfig {
   int max_features = 2000;          // per image, strongest kept (0 = all)
   int octave_layers = 3;            // Lowe 2004
   // Well below Lowe's 0.04: bare forehead skin is faint (mri2 at 0.02: ~5 forehead landmarks in
-  // the first frame, at 0.005: ~60). Where texture is rich the max_features cap picks the
+  // the first frame, at 0.005: 25-42). Where texture is rich the max_features cap picks the
   // strongest anyway (pet4: the same features, ~20 % slower detection).
   double contrast_threshold = 0.005;
   double edge_threshold = 10;
