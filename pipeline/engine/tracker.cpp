@@ -16,6 +16,7 @@
 #include "pipeline/core/rigid.hpp"
 #include "pipeline/estimation/pose_gate.hpp"
 #include "pipeline/estimation/ransac.hpp"
+#include "pipeline/estimation/robust.hpp"
 
 namespace headtrack {
 namespace {
@@ -418,9 +419,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
       !keep.empty()) {
     std::vector<double> depth;
     for (const Track* t : keep) depth.push_back((t->X_rig - *volume_center_rig_).dot(volume_view_dir_));
-    std::vector<double> sorted = depth;
-    std::nth_element(sorted.begin(), sorted.begin() + long(sorted.size() / 2), sorted.end());
-    const double limit = sorted[sorted.size() / 2] - volume_near_m_;
+    const double limit = estimation::median(depth) - volume_near_m_;
     std::vector<const Track*> near_kept;
     for (size_t k = 0; k < keep.size(); ++k)
       if (depth[k] >= limit) near_kept.push_back(keep[k]);
