@@ -120,6 +120,16 @@ pose:
   patch_max_sigma_px: 0.3
   # a template is used up to this head rotation since it was taken [deg] range [0, 180]
   patch_max_rotation_deg: 5
+  # also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)
+  template_tracking: true
+  # templates are tracked only in frames with fewer keypoint matches than this range [0, 1000000]
+  template_tracking_below: 200
+  # a tracked template is accepted above this correlation range [-1, 1]
+  template_tracking_min_zncc: 0.6
+  # a template becomes the running mean of up to this many aligned patches (1 = the first patch only) range [1, 10000]
+  template_average_frames: 30
+  # patches are averaged into a template while the head is within this rotation of where it was taken [deg] range [0, 180]
+  template_average_max_deg: 1
   # weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px
   weight_observations: true
   # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]

@@ -63,6 +63,11 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_min_zncc", &pose.patch_min_zncc, -1, 1, "", "template alignments with a lower correlation keep the detected position");
   s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
   s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");
+  s.add("pose.template_tracking", &pose.template_tracking, "also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)");
+  s.add("pose.template_tracking_below", &pose.template_tracking_below, 0, 1000000, "", "templates are tracked only in frames with fewer keypoint matches than this");
+  s.add("pose.template_tracking_min_zncc", &pose.template_tracking_min_zncc, -1, 1, "", "a tracked template is accepted above this correlation");
+  s.add("pose.template_average_frames", &pose.template_average_frames, 1, 10000, "", "a template becomes the running mean of up to this many aligned patches (1 = the first patch only)");
+  s.add("pose.template_average_max_deg", &pose.template_average_max_deg, 0, 180, "deg", "patches are averaged into a template while the head is within this rotation of where it was taken");
   s.add("pose.weight_observations", &pose.weight_observations, "weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px");
   s.add("pose.detector_sigma_px", &pose.detector_sigma_px, 0.01, 10, "px", "positional noise of a detected keypoint (SIFT), the reference for the weights");
 

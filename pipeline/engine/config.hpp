@@ -102,6 +102,22 @@ struct PoseConfig {
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation
   double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
   double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions
+  // Template tracking (Tracker::track_templates): in frames with fewer keypoint matches than
+  // template_tracking_below, landmarks no keypoint matched in a camera are looked for by aligning
+  // their template around the solved pose's projection, accepted above the correlation
+  // template_tracking_min_zncc. Bare forehead (mri2): clinical 0.36 -> 0.20 mm, robot
+  // rotation steps 0.96 -> 0.42 mm (with template averaging). Not where keypoints are plentiful:
+  // pet4 clinical, 250-330 matches per frame, 0.025 -> 0.035 mm with it in every frame.
+  bool template_tracking = true;
+  double template_tracking_min_zncc = 0.6;
+  int template_tracking_below = 200;
+  // Template averaging (Tracker::average_template): a template becomes the running mean of the
+  // patches it aligned to (inlier observations with the head within template_average_max_deg of
+  // the rotation it was taken at), over up to template_average_frames frames (1 = never). The
+  // first patch's sensor noise otherwise biases every later alignment to it alike. Needs the
+  // frame's image, kept only with template_tracking on.
+  int template_average_frames = 30;
+  double template_average_max_deg = 1.0;
   // Weighted least squares: template-aligned observations count by their predicted variance
   // against detector positions of detector_sigma_px.
   bool weight_observations = true;

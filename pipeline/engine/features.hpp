@@ -18,6 +18,9 @@ struct FrameFeatures {
   cv::Mat descriptors;                     // N x D CV_32F, rows L2-normalised
   std::vector<Eigen::Vector2d> ideal_px;   // undistorted pinhole pixels (geometry uses these)
   cv::Mat patches;  // one row of image patch per keypoint (patch_refine.hpp), or empty
+  // The image the patches were cut from (an owned copy), for template tracking of landmarks
+  // whose keypoint was not re-detected (Tracker::track_templates); empty when it is off.
+  cv::Mat image;
 
   size_t size() const { return keypoints.size(); }
 };

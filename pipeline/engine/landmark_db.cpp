@@ -164,7 +164,10 @@ Result<void> LandmarkDatabase::save(const std::filesystem::path& file) const {
       for (double q : {tp.q_M.w(), tp.q_M.x(), tp.q_M.y(), tp.q_M.z(), tp.offset_px.x(), tp.offset_px.y()})
         put(out, q);
       put(out, static_cast<uint32_t>(tp.pixels.size()));
-      out.write(reinterpret_cast<const char*>(tp.pixels.data()), static_cast<std::streamsize>(tp.pixels.size()));
+      std::vector<uint8_t> bytes(tp.pixels.size());
+      for (size_t k = 0; k < bytes.size(); ++k)
+        bytes[k] = static_cast<uint8_t>(std::clamp(std::lround(tp.pixels[k]), 0L, 255L));
+      out.write(reinterpret_cast<const char*>(bytes.data()), static_cast<std::streamsize>(bytes.size()));
     }
   }
   out.close();
@@ -234,9 +237,10 @@ Result<LandmarkDatabase> LandmarkDatabase::load(const std::filesystem::path& fil
       tp.camera = camera;
       tp.q_M = qm;
       tp.offset_px = Eigen::Vector2d(q[4], q[5]);
-      tp.pixels.resize(n_pixels);
-      if (!in.read(reinterpret_cast<char*>(tp.pixels.data()), n_pixels))
+      std::vector<uint8_t> bytes(n_pixels);
+      if (!in.read(reinterpret_cast<char*>(bytes.data()), n_pixels))
         return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));
+      tp.pixels.assign(bytes.begin(), bytes.end());
       l.templates.push_back(std::move(tp));
     }
   }

@@ -38,7 +38,11 @@ struct Landmark {
   struct Template {
     int camera = -1;
     Eigen::Quaterniond q_M = Eigen::Quaterniond::Identity();  // head rotation when taken
-    std::vector<uint8_t> pixels;
+    // Grey levels, (2r+1)^2: the patch it was cut from, then the running mean of the patches
+    // it aligned to while the head stayed near q_M (Tracker::average_template), so its own
+    // sensor noise, which biases every alignment to it alike, averages out. Saved rounded.
+    std::vector<float> pixels;
+    int frames = 1;  // patches averaged into it
     // The landmark's projection minus the keypoint when taken (ideal px): added to aligned
     // observations (Tracker::add_template).
     Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();
@@ -48,6 +52,9 @@ struct Landmark {
     for (const auto& t : templates)
       if (t.camera == camera) return &t;
     return nullptr;
+  }
+  Template* template_for(int camera) {
+    return const_cast<Template*>(static_cast<const Landmark*>(this)->template_for(camera));
   }
   bool alive = true;
   int desc_begin = 0, desc_count = 0;  // rows in LandmarkDatabase::descriptors()

@@ -28,9 +28,9 @@ void extract_patches(const cv::Mat& gray, const std::vector<cv::Point2f>& points
   }
 }
 
-std::vector<uint8_t> template_of(const uint8_t* patch_row, const PatchGeometry& g) {
+std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& g) {
   const int P = g.patch_size(), T = g.template_size(), o = g.search_px;
-  std::vector<uint8_t> t(size_t(T) * T);
+  std::vector<float> t(size_t(T) * T);
   for (int y = 0; y < T; ++y)
     for (int x = 0; x < T; ++x) t[size_t(y * T + x)] = patch_row[(y + o) * P + (x + o)];
   return t;
@@ -54,7 +54,7 @@ bool normalise(std::vector<float>& v) {
 
 }  // namespace
 
-PatchAlignment align_template(const uint8_t* templ, const uint8_t* patch, const PatchGeometry& g,
+PatchAlignment align_template(const float* templ, const uint8_t* patch, const PatchGeometry& g,
                               double min_zncc, double max_sigma_px) {
   PatchAlignment result;
   const int T = g.template_size(), P = g.patch_size();

@@ -30,7 +30,7 @@ void extract_patches(const cv::Mat& gray, const std::vector<cv::Point2f>& points
                      const PatchGeometry& geometry, cv::Mat& out);
 
 // The centre template (template_size^2 bytes) of a patch row.
-std::vector<uint8_t> template_of(const uint8_t* patch_row, const PatchGeometry& geometry);
+std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& geometry);
 
 struct PatchAlignment {
   enum class Failure { none, flat, ill_posed, diverged, no_convergence, low_correlation };
@@ -44,7 +44,7 @@ struct PatchAlignment {
 // Aligns `templ` inside `patch` (both from extract_patches' layout), starting at the centre.
 // Fails (ok = false) on flat templates, divergence, a correction beyond search_px - 0.5, a
 // correlation below min_zncc or a predicted uncertainty above max_sigma_px.
-PatchAlignment align_template(const uint8_t* templ, const uint8_t* patch, const PatchGeometry& geometry,
+PatchAlignment align_template(const float* templ, const uint8_t* patch, const PatchGeometry& geometry,
                               double min_zncc, double max_sigma_px);
 
 }  // namespace headtrack

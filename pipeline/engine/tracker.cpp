@@ -171,12 +171,13 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
     std::vector<cv::Point2f> points(out.keypoints.size());
     for (size_t i = 0; i < points.size(); ++i) points[i] = out.keypoints[i].pt;
     extract_patches(image, points, patch_geometry_, out.patches);
+    if (config_.pose.template_tracking) out.image = image.clone();
   }
 }
 
 void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                            const Eigen::Isometry3d& M) const {
-  if (!config_.pose.patch_refinement || f.patches.rows <= feature || l.template_for(camera)) return;
+  if (!config_.pose.patch_refinement || feature < 0 || f.patches.rows <= feature || l.template_for(camera)) return;
   Landmark::Template t;
   t.camera = camera;
   t.q_M = Eigen::Quaterniond(M.linear()).normalized();
@@ -189,6 +190,29 @@ void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int 
   const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
   if (p.z() > 1e-6) t.offset_px = pc.project(p) - f.ideal_px[size_t(feature)];
   l.templates.push_back(std::move(t));
+}
+
+void Tracker::average_template(Landmark& l, int camera, const FrameFeatures& f,
+                               const Eigen::Vector2d& aligned_px, const Eigen::Isometry3d& M) const {
+  const double max_angle = config_.pose.template_average_max_deg * M_PI / 180.0;
+  Landmark::Template* t = l.template_for(camera);
+  if (!t || f.image.empty() || patch_geometry_.blur_sigma > 0 || config_.pose.template_average_frames <= 1 ||
+      t->q_M.angularDistance(Eigen::Quaterniond(M.linear())) > max_angle)
+    return;
+  const int T = patch_geometry_.template_size();
+  if (t->pixels.size() != size_t(T) * size_t(T)) return;
+  const double half = 0.5 * T + 1.0;
+  if (aligned_px.x() < half || aligned_px.y() < half || aligned_px.x() > f.image.cols - half ||
+      aligned_px.y() > f.image.rows - half)
+    return;
+  cv::Mat sample;
+  cv::getRectSubPix(f.image, cv::Size(T, T),
+                    cv::Point2f(static_cast<float>(aligned_px.x()), static_cast<float>(aligned_px.y())), sample, CV_32F);
+  // A running mean over the first frames, then a slow one that keeps following lighting.
+  const float w = 1.0f / static_cast<float>(std::min(t->frames + 1, config_.pose.template_average_frames));
+  const float* s = sample.ptr<float>(0);
+  for (size_t k = 0; k < t->pixels.size(); ++k) t->pixels[k] += w * (s[k] - t->pixels[k]);
+  ++t->frames;
 }
 
 namespace {
@@ -208,7 +232,7 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
     const auto [c, fi] = corr_feature[k];
     const FrameFeatures& f = features[size_t(c)];
     const Landmark::Template* t = db_[size_t(corr[k].landmark_id)].template_for(c);
-    if (!t || f.patches.rows <= fi) continue;
+    if (!t || fi < 0 || f.patches.rows <= fi) continue;
     // Beyond a few degrees the template's perspective no longer matches: translation-only
     // alignment would be biased, the detector is not.
     if (t->q_M.angularDistance(q) > max_angle) continue;
@@ -217,8 +241,8 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
     if (!a.ok) continue;
     const auto& kp = f.keypoints[size_t(fi)].pt;
     const auto& cam = rig_.cameras[size_t(c)];
-    corr[k].ideal_px = cam.normalized_to_ideal_pixel(
-        cam.pixel_to_normalized(Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y()))) + t->offset_px;
+    corr[k].aligned_px = Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y());
+    corr[k].ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(corr[k].aligned_px)) + t->offset_px;
     // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
     // a floor for what it cannot see (perspective change within the template, calibration).
     if (config_.pose.weight_observations) {
@@ -226,6 +250,69 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
       corr[k].weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
     }
   }
+}
+
+int Tracker::track_templates(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                             std::vector<estimation::Correspondence>& corr,
+                             std::vector<std::array<int, 2>>& corr_feature) const {
+  if (!config_.pose.patch_refinement || !config_.pose.template_tracking) return 0;
+  const size_t n_cam = features.size();
+  std::vector<uint8_t> observed(db_.size() * n_cam, 0);
+  for (const auto& c : corr) observed[size_t(c.landmark_id) * n_cam + size_t(c.camera)] = 1;
+  const Eigen::Quaterniond q(M.linear());
+  const double max_angle = config_.pose.patch_max_rotation_deg * M_PI / 180.0;
+  const double margin = 0.5 * patch_geometry_.patch_size() + 2.0;
+  struct Candidate {
+    int landmark;
+    const Landmark::Template* t;
+  };
+  int added = 0;
+  for (size_t c = 0; c < n_cam; ++c) {
+    if (features[c].image.empty()) continue;
+    const auto& pc = cameras_[c];
+    const auto& cam = rig_.cameras[c];
+    std::vector<cv::Point2f> points;
+    std::vector<Candidate> cands;
+    for (size_t li = 0; li < db_.size(); ++li) {
+      const Landmark& l = db_[li];
+      if (!l.alive || observed[li * n_cam + c]) continue;
+      const Landmark::Template* t = l.template_for(static_cast<int>(c));
+      if (!t || t->q_M.angularDistance(q) > max_angle) continue;
+      const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
+      if (p.z() <= 1e-6) continue;
+      // Where the keypoint the template was cut around should be now (ideal px), in the image.
+      const Eigen::Vector2d ideal = pc.project(p) - t->offset_px;
+      const Eigen::Vector2d xn((ideal.x() - cam.cu) / cam.fu, (ideal.y() - cam.cv) / cam.fv);
+      const Eigen::Vector2d xd = cam.distort(xn);
+      const Eigen::Vector2d px(cam.fu * xd.x() + cam.cu, cam.fv * xd.y() + cam.cv);
+      if (!cam.in_image(px, margin)) continue;
+      points.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
+      cands.push_back({static_cast<int>(li), t});
+    }
+    if (points.empty()) continue;
+    cv::Mat patches;
+    extract_patches(features[c].image, points, patch_geometry_, patches);
+    for (size_t k = 0; k < cands.size(); ++k) {
+      const PatchAlignment a = align_template(cands[k].t->pixels.data(), patches.ptr(static_cast<int>(k)),
+                                              patch_geometry_, config_.pose.template_tracking_min_zncc,
+                                              config_.pose.patch_max_sigma_px);
+      if (!a.ok) continue;
+      estimation::Correspondence cr;
+      cr.camera = static_cast<int>(c);
+      cr.landmark_id = cands[k].landmark;
+      cr.X_ref_rig = db_[size_t(cands[k].landmark)].X_ref;
+      cr.aligned_px = Eigen::Vector2d(points[k].x + a.offset.x(), points[k].y + a.offset.y());
+      cr.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(cr.aligned_px)) + cands[k].t->offset_px;
+      if (config_.pose.weight_observations) {
+        const double s_det = config_.pose.detector_sigma_px;
+        cr.weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
+      }
+      corr.push_back(cr);
+      corr_feature.push_back({static_cast<int>(c), -1});
+      ++added;
+    }
+  }
+  return added;
 }
 
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
@@ -462,7 +549,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     if (li < 0 || size_t(li) >= db_.size() || !db_[size_t(li)].alive) continue;  // gone meanwhile
     Landmark& l = db_[size_t(li)];
     const auto [c, f] = corr_feature[k];
-    const int t = track_of[size_t(c)][size_t(f)];
+    const int t = f >= 0 ? track_of[size_t(c)][size_t(f)] : -1;  // f < 0: template-tracked
     if (t >= 0) track_matched[size_t(t)] = 1;
     if (!counted[size_t(li)]) {
       counted[size_t(li)] = 1;
@@ -494,6 +581,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     }
     if (!inliers[k]) continue;
     add_template(l, c, features[size_t(c)], f, M);
+    if (corr[k].aligned_px.allFinite()) average_template(l, c, features[size_t(c)], corr[k].aligned_px, M);
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
       ++l.inliers;
@@ -972,6 +1060,22 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
         sol = std::move(sol2);
         corr = std::move(corr2);
         corr_feature = std::move(corr_feature2);
+      }
+    }
+    // Template tracking where keypoint matches are sparse (faint bare skin): the landmarks no
+    // keypoint matched, found by aligning their templates around the solved pose. On mri2 only
+    // ~half of the map's landmarks are re-detected in a frame at the low contrast threshold.
+    if (corr.size() < size_t(config_.pose.template_tracking_below)) {
+      std::vector<estimation::Correspondence> corr3 = corr;
+      std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
+      estimation::PoseSolution sol3;
+      if (track_templates(features, sol.M, corr3, corr_feature3) > 0) {
+        estimation::solve_pose(cameras_, corr3, sol.M, opts, workspace_, sol3);
+        if (sol3.ok() && sol3.num_inliers >= sol.num_inliers) {
+          sol = std::move(sol3);
+          corr = std::move(corr3);
+          corr_feature = std::move(corr_feature3);
+        }
       }
     }
     result.times.pose_ms += ms_since(t0);

@@ -174,6 +174,17 @@ class Tracker {
   void refine_observations(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                           std::vector<estimation::Correspondence>& corr,
                           const std::vector<std::array<int, 2>>& corr_feature) const;
+  // Template tracking: landmarks with a usable template that no keypoint matched in a camera are
+  // found by aligning the template around their projection under M (no re-detection needed).
+  // Appends them to corr with feature index -1; returns how many.
+  int track_templates(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                      std::vector<estimation::Correspondence>& corr,
+                      std::vector<std::array<int, 2>>& corr_feature) const;
+  // Averages the patch at aligned_px (where the template aligned in this frame) into the
+  // landmark's template for the camera, while the head is within template_average_max_deg of the
+  // rotation it was taken at.
+  void average_template(Landmark& l, int camera, const FrameFeatures& f, const Eigen::Vector2d& aligned_px,
+                        const Eigen::Isometry3d& M) const;
   // Keeps the patch of (camera, feature) as the landmark's template for that camera, if it has none.
   void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                     const Eigen::Isometry3d& M) const;

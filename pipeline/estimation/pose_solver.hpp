@@ -6,6 +6,7 @@
 #include <Eigen/Geometry>
 #include <cstdint>
 #include <span>
+#include <limits>
 #include <vector>
 
 #include "pipeline/core/camera.hpp"
@@ -25,6 +26,9 @@ struct Correspondence {
   // by template alignment is several times more precise than a detector position. Weights the
   // normal equations only; the outlier tests look at the pixel residuals.
   double weight = 1.0;
+  // Engine bookkeeping, not used by the solver: the distorted pixel where the landmark's image
+  // template aligned (patch refinement, template tracking); NaN when the position is a detector's.
+  Eigen::Vector2d aligned_px{std::numeric_limits<double>::quiet_NaN(), std::numeric_limits<double>::quiet_NaN()};
 };
 
 enum class RobustLoss { none, huber, cauchy };

@@ -1,5 +1,6 @@
 #include <gtest/gtest.h>
 
+#include <algorithm>
 #include <fstream>
 #include <iterator>
 #include <random>
@@ -52,6 +53,9 @@ TEST(LandmarkDatabase, TemplatesAreSavedAndChecked) {
   t.offset_px = {0.25, -0.5};
   t.pixels.resize(15 * 15);
   for (size_t k = 0; k < t.pixels.size(); ++k) t.pixels[k] = uint8_t(k * 7);
+  // An averaged template holds fractional grey levels: saved rounded to 8 bits.
+  t.pixels[0] = 10.4f;
+  t.pixels[1] = 260.f;
   db[2].templates.push_back(t);
   t.camera = 0;
   db[2].templates.push_back(t);
@@ -65,7 +69,10 @@ TEST(LandmarkDatabase, TemplatesAreSavedAndChecked) {
   EXPECT_EQ(u.camera, 1);
   EXPECT_LT(u.q_M.angularDistance(t.q_M), 1e-12);
   EXPECT_EQ(u.offset_px, t.offset_px);
-  EXPECT_EQ(u.pixels, t.pixels);
+  ASSERT_EQ(u.pixels.size(), t.pixels.size());
+  EXPECT_EQ(u.pixels[0], 10.f);
+  EXPECT_EQ(u.pixels[1], 255.f);
+  EXPECT_TRUE(std::equal(u.pixels.begin() + 2, u.pixels.end(), t.pixels.begin() + 2));
   EXPECT_EQ((*loaded)[2].templates[1].camera, 0);
   // A template whose rotation is not a unit quaternion is corruption, named as such.
   {

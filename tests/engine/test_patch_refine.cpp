@@ -126,6 +126,41 @@ TEST(PatchRefine, FaintTextureUnderNoiseIsNotTrustedMoreThanItDeserves) {
   EXPECT_GT(t.predicted, 0.45 * t.rms);
 }
 
+TEST(PatchRefine, AnAveragedTemplateAlignsFaintTextureMorePrecisely) {
+  // The template's own sensor noise biases every alignment to it alike (Tracker::average_template
+  // averages it away). 3 DN of texture under 2.7 DN of noise; the same noisy frames are aligned
+  // to the first frame's patch and to the mean of 20 patches of the unmoved texture.
+  const PatchGeometry g;
+  const Texture tex(5);
+  const Eigen::Vector2d shift(0.5, -0.25);
+  const cv::Point2f at(64.f, 64.f);
+  std::vector<float> single, mean;
+  for (int k = 0; k < 20; ++k) {
+    cv::Mat patch;
+    extract_patches(tex.render(0, 0, 3.0, 2.7, 500 + uint32_t(k)), {at}, g, patch);
+    const std::vector<float> t = template_of(patch.ptr(0), g);
+    if (k == 0) single = t, mean.assign(t.size(), 0.f);
+    for (size_t i = 0; i < t.size(); ++i) mean[i] += t[i] / 20.f;
+  }
+  double e_single = 0, e_mean = 0;
+  int n_single = 0, n_mean = 0;
+  for (int trial = 0; trial < 60; ++trial) {
+    cv::Mat patch;
+    extract_patches(tex.render(shift.x(), shift.y(), 3.0, 2.7, 900 + uint32_t(trial)), {at}, g, patch);
+    const PatchAlignment a = align_template(single.data(), patch.ptr(0), g, 0.0, 10.0);
+    const PatchAlignment b = align_template(mean.data(), patch.ptr(0), g, 0.0, 10.0);
+    if (a.ok) e_single += (a.offset - shift).squaredNorm() / 2, ++n_single;
+    if (b.ok) e_mean += (b.offset - shift).squaredNorm() / 2, ++n_mean;
+  }
+  ASSERT_GE(n_single, 30);
+  ASSERT_GE(n_mean, 30);
+  const double rms_single = std::sqrt(e_single / n_single), rms_mean = std::sqrt(e_mean / n_mean);
+  std::printf("faint texture: %.3f px rms per axis to one patch (%d aligned), %.3f px to the mean of 20 (%d)\n",
+              rms_single, n_single, rms_mean, n_mean);
+  EXPECT_LT(rms_mean, 0.8 * rms_single);
+  EXPECT_GE(n_mean, n_single);
+}
+
 TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {
   const PatchGeometry g;
   const Texture tex(3);

@@ -20,28 +20,37 @@ struct Outcome {
   double tracked = 0;
 };
 
-Outcome render_and_track(const std::string& name, const std::string& sim_args) {
+// Renders one sequence and tracks it once per configuration.
+std::vector<Outcome> render_and_track_with(const std::string& name, const std::string& sim_args,
+                                           const std::vector<EngineConfig>& configs) {
+  std::vector<Outcome> out(configs.size());
   const auto dir = test::temp_dir("track-" + name);
   const std::string cmd = std::string(HEADTRACK_BINARY_DIR) + "/bin/headtrack-sim " + sim_args +
                           " --out " + (dir / "data").string() + " > " + (dir / "sim.log").string() + " 2>&1";
   EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
   auto dataset = load_dataset(dir / "data");
   EXPECT_TRUE(dataset.ok()) << (dataset ? "" : dataset.error().message);
-  if (!dataset) return {};
-  EngineConfig config;
-  OfflineOptions options;
-  auto summary = run_offline(*dataset, config, options);
-  EXPECT_TRUE(summary.ok());
-  if (!summary) return {};
-  std::vector<PoseRecord> poses;
-  for (const auto& r : summary->results) poses.push_back(r.record);
-  auto report = eval::evaluate_dataset(*dataset, poses);
-  EXPECT_TRUE(report.ok()) << (report ? "" : report.error().message);
-  if (!report || !report->rmse_global_mm) return {};
+  if (!dataset) return out;
+  for (size_t k = 0; k < configs.size(); ++k) {
+    OfflineOptions options;
+    auto summary = run_offline(*dataset, configs[k], options);
+    EXPECT_TRUE(summary.ok());
+    if (!summary) return out;
+    std::vector<PoseRecord> poses;
+    for (const auto& r : summary->results) poses.push_back(r.record);
+    auto report = eval::evaluate_dataset(*dataset, poses);
+    EXPECT_TRUE(report.ok()) << (report ? "" : report.error().message);
+    if (!report || !report->rmse_global_mm) return out;
+    std::printf("%s (configuration %zu): %.3f mm, %.1f %% tracked\n", name.c_str(), k,
+                *report->rmse_global_mm, 100 * report->tracked_fraction);
+    out[k] = {*report->rmse_global_mm, report->tracked_fraction};
+  }
   std::filesystem::remove_all(dir);
-  std::printf("%s: %.3f mm, %.1f %% tracked\n", name.c_str(), *report->rmse_global_mm,
-              100 * report->tracked_fraction);
-  return {*report->rmse_global_mm, report->tracked_fraction};
+  return out;
+}
+
+Outcome render_and_track(const std::string& name, const std::string& sim_args) {
+  return render_and_track_with(name, sim_args, {EngineConfig{}})[0];
 }
 
 TEST(TrackingIntegration, Pet4Clinical) {
@@ -53,7 +62,7 @@ TEST(TrackingIntegration, Pet4Clinical) {
 }
 
 TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
-  // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Measured 0.095 mm
+  // Forehead with strong texture, as with the ink stamps of Kyme 2020 §2.C. Measured 0.083 mm
   // over these 30 frames (issue 3 target 0.10 mm; 0.23 mm before the coil was kept out of the
   // map and the detector threshold lowered).
   const auto o = render_and_track("mri2-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5 --skin-detail 0.6");
@@ -64,12 +73,26 @@ TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
 TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsKeepTheCoilOut) {
   // The bare forehead behind the coil's window: the coil rim 3-5 cm in front of the forehead
   // must stay out of the map (the working volume's near limit), and the faint skin needs the
-  // low detector threshold. Measured 0.32 mm over these 30 frames; before both, 1 mm steps read
-  // as 2 mm or the pose held to the coil (5.8 mm over 44 frames). Issue 3's 0.10 mm is not
-  // reached on the bare forehead.
+  // low detector threshold. Measured 0.157 mm over these 30 frames (0.31 mm without template
+  // tracking). Before the near limit and the threshold, 1 mm steps read as 2 mm or the pose held
+  // to the coil (5.8 mm over 44 frames). Issue 3's 0.10 mm is not reached on the bare forehead.
   const auto o = render_and_track("mri2-bare-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5");
   EXPECT_EQ(o.tracked, 1.0);
-  EXPECT_LT(o.rmse_mm, 0.5);
+  EXPECT_LT(o.rmse_mm, 0.3);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsNeedTemplateTracking) {
+  // Only about half of the map's faint forehead landmarks are re-detected in a frame, and the
+  // forehead's tilt is weakly determined: tracking the others' templates (and averaging the
+  // templates' noise away) halves the error of 1-10 deg robot steps. Measured over these 24
+  // frames: 0.42 mm with, 0.96 mm without.
+  EngineConfig without;
+  without.pose.template_tracking = false;
+  const auto o = render_and_track_with("mri2-bare-rot", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11",
+                                       {EngineConfig{}, without});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_LT(o[0].rmse_mm, 0.6);
+  EXPECT_LT(o[0].rmse_mm, 0.7 * o[1].rmse_mm);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
