@@ -43,6 +43,10 @@ struct Landmark {
     // sensor noise, which biases every alignment to it alike, averages out. Saved rounded.
     std::vector<float> pixels;
     int frames = 1;  // patches averaged into it
+    // The last frame with an inlier observation in this camera (not saved): template tracking
+    // only continues a track, it does not find a landmark that went out of sight (turned away,
+    // occluded) on a look-alike patch.
+    int64_t last_frame = -1;
     // The landmark's projection minus the keypoint when taken (ideal px): added to aligned
     // observations (Tracker::add_template).
     Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();

@@ -219,6 +219,8 @@ namespace {
 // What a template alignment cannot see: perspective change within the template over a few
 // degrees, calibration error. Caps an aligned observation's weight at 100x a detector position's.
 constexpr double kTemplateSigmaFloorPx = 0.05;
+// Template tracking continues tracks seen within this many frames.
+constexpr int64_t kTemplateTrackGapFrames = 2;
 }  // namespace
 
 void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
@@ -252,7 +254,7 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
   }
 }
 
-int Tracker::track_templates(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+int Tracker::track_templates(int64_t frame, const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                              std::vector<estimation::Correspondence>& corr,
                              std::vector<std::array<int, 2>>& corr_feature) const {
   if (!config_.pose.patch_refinement || !config_.pose.template_tracking) return 0;
@@ -277,7 +279,7 @@ int Tracker::track_templates(const std::vector<FrameFeatures>& features, const E
       const Landmark& l = db_[li];
       if (!l.alive || observed[li * n_cam + c]) continue;
       const Landmark::Template* t = l.template_for(static_cast<int>(c));
-      if (!t || t->q_M.angularDistance(q) > max_angle) continue;
+      if (!t || t->last_frame < frame - kTemplateTrackGapFrames || t->q_M.angularDistance(q) > max_angle) continue;
       const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
       if (p.z() <= 1e-6) continue;
       // Where the keypoint the template was cut around should be now (ideal px), in the image.
@@ -491,6 +493,7 @@ void Tracker::add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
   for (int v = 0; v < t.num_views; ++v) {
     const int c = t.camera[size_t(v)];
     add_template(db_[size_t(li)], c, features[size_t(c)], t.feature[size_t(v)], M);
+    if (Landmark::Template* tp = db_[size_t(li)].template_for(c)) tp->last_frame = frame;
   }
 }
 
@@ -581,6 +584,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     }
     if (!inliers[k]) continue;
     add_template(l, c, features[size_t(c)], f, M);
+    if (Landmark::Template* tp = l.template_for(c)) tp->last_frame = frame;
     if (corr[k].aligned_px.allFinite()) average_template(l, c, features[size_t(c)], corr[k].aligned_px, M);
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
@@ -1065,12 +1069,19 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // Template tracking where keypoint matches are sparse (faint bare skin): the landmarks no
     // keypoint matched, found by aligning their templates around the solved pose. On mri2 only
     // ~half of the map's landmarks are re-detected in a frame at the low contrast threshold.
-    if (corr.size() < size_t(config_.pose.template_tracking_below)) {
+    const bool looks_rigid = nonrigid_regions_.empty() &&
+        1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size())) <
+            config_.pose.region_trigger_outlier_fraction;
+    if (corr.size() < size_t(config_.pose.template_tracking_below) && looks_rigid) {
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
       estimation::PoseSolution sol3;
-      if (track_templates(features, sol.M, corr3, corr_feature3) > 0) {
-        estimation::solve_pose(cameras_, corr3, sol.M, opts, workspace_, sol3);
+      if (track_templates(frame, features, sol.M, corr3, corr_feature3) > 0) {
+        // Tracked templates are weighted as precise, and some are not (relief, the coil rim):
+        // Huber on the weighted residual in this solve.
+        estimation::PoseSolverOptions opts3 = opts;
+        opts3.weighted_huber_px = config_.pose.weighted_huber_px;
+        estimation::solve_pose(cameras_, corr3, sol.M, opts3, workspace_, sol3);
         if (sol3.ok() && sol3.num_inliers >= sol.num_inliers) {
           sol = std::move(sol3);
           corr = std::move(corr3);

@@ -177,7 +177,7 @@ class Tracker {
   // Template tracking: landmarks with a usable template that no keypoint matched in a camera are
   // found by aligning the template around their projection under M (no re-detection needed).
   // Appends them to corr with feature index -1; returns how many.
-  int track_templates(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+  int track_templates(int64_t frame, const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                       std::vector<estimation::Correspondence>& corr,
                       std::vector<std::array<int, 2>>& corr_feature) const;
   // Averages the patch at aligned_px (where the template aligned in this frame) into the

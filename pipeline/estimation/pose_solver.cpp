@@ -234,8 +234,10 @@ void solve_pose(std::span<const PinholeCamera> cameras, std::span<const Correspo
       const Correspondence& c = corr[i];
       const Eigen::Vector3d q = M.linear() * (c.X_ref_rig - pivot_ref);
       jacobian_rows(cameras[static_cast<std::size_t>(c.camera)], ws.P_cam[i], q, j0, j1);
-      const double w = c.weight *
+      double w = c.weight *
           (weighted ? robust_weight(opt.robust_loss, opt.robust_scale_px, ws.norms[i]) : 1.0);
+      if (opt.weighted_huber_px > 0 && !sum_wr2)
+        w *= robust_weight(RobustLoss::huber, opt.weighted_huber_px, std::sqrt(c.weight) * ws.norms[i]);
       ne.add(j0, j1, ws.residual[i].data(), w);
       if (sum_wr2) *sum_wr2 += c.weight * ws.residual[i].squaredNorm();
     }

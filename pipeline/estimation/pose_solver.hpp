@@ -59,6 +59,9 @@ struct PoseSolverOptions {
   // Optional down-weighting in the statistical-stage iterations only (off: plain least squares).
   RobustLoss robust_loss = RobustLoss::none;
   double robust_scale_px = 2.0;
+  // Huber on the weighted residual sqrt(weight) * |r| in every iteration (0 = off): an
+  // observation weighted as very precise whose residual says otherwise counts less.
+  double weighted_huber_px = 0;
   // Flag when the condition number of the Jacobi-scaled J^T J exceeds this. Good face geometry
   // gives 2-10 on pet4/mri2-like rigs, a 1 cm patch in one camera ~1e3; collinear points inf.
   double max_condition_number = 1e4;

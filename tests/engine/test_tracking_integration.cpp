@@ -85,7 +85,7 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsNeedTemplateTracking) {
   // Only about half of the map's faint forehead landmarks are re-detected in a frame, and the
   // forehead's tilt is weakly determined: tracking the others' templates (and averaging the
   // templates' noise away) halves the error of 1-10 deg robot steps. Measured over these 24
-  // frames: 0.42 mm with, 0.96 mm without.
+  // frames: 0.40 mm with, 0.96 mm without.
   EngineConfig without;
   without.pose.template_tracking = false;
   const auto o = render_and_track_with("mri2-bare-rot", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11",

@@ -210,6 +210,32 @@ TEST(PoseSolver, WeightsFollowMeasurementPrecision) {
   EXPECT_LT(rms_predicted, 1.6 * rms_weighted);
 }
 
+// weighted_huber_px: a few observations (1 in 40) weighted as 0.05 px precise but 1.5 px off (inside the
+// 2 px threshold, so never rejected) pull the plain weighted solve; Huber on sqrt(w) * |r| lets
+// the rest decide.
+TEST(PoseSolver, WeightedHuberTamesOverconfidentObservations) {
+  const Case c = mri2_case();
+  const auto cameras = make_pinhole_cameras(c.scene.rig);
+  auto data = test::make_correspondences(c.scene, c.M_true, 200, 0.0, 0.0, 6100);
+  std::mt19937_64 rng(91);
+  std::normal_distribution<double> gauss(0.0, 1.0);
+  for (std::size_t i = 0; i < data.corr.size(); ++i) {
+    const bool biased = i % 40 == 0;
+    data.corr[i].ideal_px += biased ? Eigen::Vector2d(1.5, 0.0) : 0.3 * Eigen::Vector2d(gauss(rng), gauss(rng));
+    data.corr[i].weight = biased ? 100.0 : 1.0;
+  }
+  PoseWorkspace ws;
+  PoseSolution plain, huber;
+  solve_pose(cameras, data.corr, c.M_init, PoseSolverOptions{}, ws, plain);
+  PoseSolverOptions o;
+  o.weighted_huber_px = 3.0;
+  solve_pose(cameras, data.corr, c.M_init, o, ws, huber);
+  ASSERT_TRUE(plain.ok() && huber.ok());
+  const double e_plain = head_error_m(c, plain.M) * 1e3, e_huber = head_error_m(c, huber.M) * 1e3;
+  std::printf("head centre error: plain %.4f mm, weighted Huber %.4f mm\n", e_plain, e_huber);
+  EXPECT_LT(e_huber, 0.75 * e_plain);  // measured 0.116 -> 0.076 mm
+}
+
 TEST(PoseSolver, RejectsNonPositiveWeights) {
   const Case c = pet4_case();
   auto data = test::make_correspondences(c.scene, c.M_true, 50, 0.0, 0.0, 9);
