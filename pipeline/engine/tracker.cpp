@@ -1078,7 +1078,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       estimation::PoseSolution sol3;
       if (track_templates(frame, features, sol.M, corr3, corr_feature3) > 0) {
         // Tracked templates are weighted as precise, and some are not (relief, the coil rim):
-        // Huber on the weighted residual in this solve.
+        // optionally Huber on the weighted residual in this solve (pose.weighted_huber_px, off).
         estimation::PoseSolverOptions opts3 = opts;
         opts3.weighted_huber_px = config_.pose.weighted_huber_px;
         estimation::solve_pose(cameras_, corr3, sol.M, opts3, workspace_, sol3);
