@@ -242,15 +242,20 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
                                             config_.pose.patch_min_zncc, config_.pose.patch_max_sigma_px);
     if (!a.ok) continue;
     const auto& kp = f.keypoints[size_t(fi)].pt;
-    const auto& cam = rig_.cameras[size_t(c)];
-    corr[k].aligned_px = Eigen::Vector2d(kp.x + a.offset.x(), kp.y + a.offset.y());
-    corr[k].ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(corr[k].aligned_px)) + t->offset_px;
-    // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
-    // a floor for what it cannot see (perspective change within the template, calibration).
-    if (config_.pose.weight_observations) {
-      const double s_det = config_.pose.detector_sigma_px;
-      corr[k].weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
-    }
+    place_aligned(c, Eigen::Vector2d(kp.x, kp.y), *t, a, corr[k]);
+  }
+}
+
+void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
+                            const PatchAlignment& a, estimation::Correspondence& c) const {
+  const auto& cam = rig_.cameras[size_t(camera)];
+  c.aligned_px = start_px + a.offset;
+  c.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(c.aligned_px)) + t.offset_px;
+  // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
+  // a floor for what it cannot see (perspective change within the template, calibration).
+  if (config_.pose.weight_observations) {
+    const double s_det = config_.pose.detector_sigma_px;
+    c.weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
   }
 }
 
@@ -303,12 +308,7 @@ int Tracker::track_templates(int64_t frame, const std::vector<FrameFeatures>& fe
       cr.camera = static_cast<int>(c);
       cr.landmark_id = cands[k].landmark;
       cr.X_ref_rig = db_[size_t(cands[k].landmark)].X_ref;
-      cr.aligned_px = Eigen::Vector2d(points[k].x + a.offset.x(), points[k].y + a.offset.y());
-      cr.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(cr.aligned_px)) + cands[k].t->offset_px;
-      if (config_.pose.weight_observations) {
-        const double s_det = config_.pose.detector_sigma_px;
-        cr.weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
-      }
+      place_aligned(static_cast<int>(c), Eigen::Vector2d(points[k].x, points[k].y), *cands[k].t, a, cr);
       corr.push_back(cr);
       corr_feature.push_back({static_cast<int>(c), -1});
       ++added;
@@ -1048,6 +1048,9 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // On the first pass's matches: they were taken around the prediction, so static scene was
   // matched where it is, while the second pass would look for it where a wrong pose put it.
   if (solved && config_.database.separate_static_motion) separate_static_scene(corr, corr_feature, sol);
+  const auto outlier_fraction_of = [&] {
+    return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
+  };
   if (solved) {
     // Second pass with a tight window around the solved pose: recovers matches the wider,
     // prediction-centred window rejected as ambiguous.
@@ -1069,9 +1072,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // Template tracking where keypoint matches are sparse (faint bare skin): the landmarks no
     // keypoint matched, found by aligning their templates around the solved pose. On mri2 only
     // ~half of the map's landmarks are re-detected in a frame at the low contrast threshold.
-    const bool looks_rigid = nonrigid_regions_.empty() &&
-        1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size())) <
-            config_.pose.region_trigger_outlier_fraction;
+    const bool looks_rigid =
+        nonrigid_regions_.empty() && outlier_fraction_of() < config_.pose.region_trigger_outlier_fraction;
     if (corr.size() < size_t(config_.pose.template_tracking_below) && looks_rigid) {
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
@@ -1091,9 +1093,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.pose_ms += ms_since(t0);
   }
-  const auto outlier_fraction_of = [&] {
-    return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
-  };
   double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
   if (solved && config_.pose.region_rejection &&
       (!nonrigid_regions_.empty() || outlier_fraction_of() >= config_.pose.region_trigger_outlier_fraction))

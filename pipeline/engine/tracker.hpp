@@ -185,6 +185,10 @@ class Tracker {
   // rotation it was taken at.
   void average_template(Landmark& l, int camera, const FrameFeatures& f, const Eigen::Vector2d& aligned_px,
                         const Eigen::Isometry3d& M) const;
+  // Fills c from a template alignment that started at start_px (distorted px): its aligned
+  // position, ideal pixel (with the template's offset) and weight.
+  void place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
+                     const PatchAlignment& a, estimation::Correspondence& c) const;
   // Keeps the patch of (camera, feature) as the landmark's template for that camera, if it has none.
   void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                     const Eigen::Isometry3d& M) const;
