@@ -7,6 +7,7 @@
 #include <map>
 
 #include "io/csv.hpp"
+#include "pipeline/core/pose_flags.hpp"
 #include "pipeline/core/rigid.hpp"
 
 namespace headtrack {
@@ -17,6 +18,8 @@ constexpr const char* kColNames[] = {"frame",     "timestamp_ns", "status", "qw"
                                      "qy",        "qz",           "tx_mm",  "ty_mm", "tz_mm",
                                      "landmarks", "inliers",      "rms_px"};
 constexpr size_t kNumCols = sizeof(kColNames) / sizeof(kColNames[0]);
+// Optional: files written before it was added have no flags column.
+constexpr const char* kFlagsColName = "flags";
 
 bool parse_status(const std::string& s, PoseStatus& out) {
   for (PoseStatus st : {PoseStatus::ok, PoseStatus::suspect, PoseStatus::lost}) {
@@ -69,6 +72,8 @@ Result<std::vector<PoseRecord>> load_pose_csv(const std::filesystem::path& file)
     }
     col[c] = it->second;
   }
+  const auto flags_it = by_name.find(kFlagsColName);
+  const bool has_flags = flags_it != by_name.end();
 
   std::vector<PoseRecord> out;
   for (size_t i = 1; i < table->rows.size(); ++i) {
@@ -124,6 +129,7 @@ Result<std::vector<PoseRecord>> load_pose_csv(const std::filesystem::path& file)
     if (!rms) return rms.error();
     if (*rms < 0) return csv::field_error(file, row.line, kColNames[kRms], "negative");
     r.rms_px = *rms;
+    if (has_flags) r.flags = parse_flags(row.fields[flags_it->second]);
     out.push_back(r);
   }
   return out;
@@ -132,11 +138,11 @@ Result<std::vector<PoseRecord>> load_pose_csv(const std::filesystem::path& file)
 std::string format_pose_row(const PoseRecord& r) {
   // 12 decimals keep the quaternion within 1e-12; 6 decimals of a millimetre are a nanometre.
   char buf[320];
-  std::snprintf(buf, sizeof buf, "%lld,%lld,%s,%.12f,%.12f,%.12f,%.12f,%.6f,%.6f,%.6f,%d,%d,%.4f",
+  std::snprintf(buf, sizeof buf, "%lld,%lld,%s,%.12f,%.12f,%.12f,%.12f,%.6f,%.6f,%.6f,%d,%d,%.4f,",
                 static_cast<long long>(r.frame), static_cast<long long>(r.t_ns),
                 to_string(r.status), r.q.w(), r.q.x(), r.q.y(), r.q.z(), r.t_mm.x(), r.t_mm.y(),
                 r.t_mm.z(), r.landmarks, r.inliers, r.rms_px);
-  return buf;
+  return buf + describe_flags(r.flags);
 }
 
 Result<PoseCsvWriter> PoseCsvWriter::open(const std::filesystem::path& file) {

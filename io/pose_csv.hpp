@@ -25,12 +25,13 @@ struct PoseRecord {
   int landmarks = 0;
   int inliers = 0;
   double rms_px = 0;
+  uint32_t flags = 0;  // PoseFlag bits (pipeline/core/pose_flags.hpp): why a pose is suspect or lost
 
   Eigen::Isometry3d motion_m() const;  // translation converted to metres
 };
 
 inline constexpr const char* kPoseCsvHeader =
-    "frame,timestamp_ns,status,qw,qx,qy,qz,tx_mm,ty_mm,tz_mm,landmarks,inliers,rms_px";
+    "frame,timestamp_ns,status,qw,qx,qy,qz,tx_mm,ty_mm,tz_mm,landmarks,inliers,rms_px,flags";
 
 Result<std::vector<PoseRecord>> load_pose_csv(const std::filesystem::path& file);
 std::string format_pose_row(const PoseRecord& r);

@@ -19,6 +19,7 @@ PoseRecord to_pose_record(const PublishedPose& p) {
   r.landmarks = p.landmarks;
   r.inliers = p.inliers;
   r.rms_px = p.rms_px;
+  r.flags = p.flags;
   return r;
 }
 

@@ -979,6 +979,11 @@ void Tracker::reset_reference() { reset_requested_ = true; }
 
 void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
                             std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job) {
+  // The record carries the flags too (pose CSV), on every return below.
+  struct FlagsIntoRecord {
+    FrameResult& r;
+    ~FlagsIntoRecord() { r.record.flags = r.flags; }
+  } flags_into_record{result};
   job.pending = false;
   result.record.frame = frame;
   result.record.t_ns = t_ns;

@@ -223,7 +223,7 @@ TEST_F(EvalEuroc, BadInputsExitOneNamingTheFile) {
   EXPECT_NE(r.err.find("no ground truth"), std::string::npos) << r.err;
   // Malformed pose CSV.
   std::ofstream(dir_ / "bad.csv") << kPoseCsvHeader
-                                  << "\n0,1403715273262142976,ok,1,0,0,x,0,0,0,1,1,0\n";
+                                  << "\n0,1403715273262142976,ok,1,0,0,x,0,0,0,1,1,0,\n";
   r = run_eval(base_args() + " --poses '" + (dir_ / "bad.csv").string() + "'", dir_);
   EXPECT_EQ(r.rc, 1);
   EXPECT_NE(r.err.find("bad.csv"), std::string::npos) << r.err;

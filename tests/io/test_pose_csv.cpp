@@ -3,6 +3,7 @@
 #include <gtest/gtest.h>
 
 #include "io/pose_csv.hpp"
+#include "pipeline/core/pose_flags.hpp"
 #include "pipeline/core/rigid.hpp"
 #include "tests/io/io_test_util.hpp"
 
@@ -28,7 +29,10 @@ class PoseCsv : public ::testing::Test {
 };
 
 const std::string kHeader = std::string(kPoseCsvHeader) + "\n";
-const std::string kRow1 = "0,1000,ok,1,0,0,0,0,0,0,50,40,0.5\n";
+// Files written before the flags column was added.
+const std::string kHeaderWithoutFlags =
+    "frame,timestamp_ns,status,qw,qx,qy,qz,tx_mm,ty_mm,tz_mm,landmarks,inliers,rms_px\n";
+const std::string kRow1 = "0,1000,ok,1,0,0,0,0,0,0,50,40,0.5,\n";
 
 TEST_F(PoseCsv, RoundTrip) {
   std::vector<PoseRecord> recs;
@@ -45,6 +49,8 @@ TEST_F(PoseCsv, RoundTrip) {
       r.inliers = 90 + i;
       r.rms_px = 0.4321;
     }
+    r.flags = i == 0 ? kFlagReferenceSet : i == 2 ? (kFlagHighResidual | kFlagRelocalized) : 0;
+    if (i == 3) r.flags = kFlagInsufficientPoints | kFlagJumpRejected;
     recs.push_back(r);
   }
   {
@@ -67,7 +73,9 @@ TEST_F(PoseCsv, RoundTrip) {
     EXPECT_EQ(b.landmarks, a.landmarks);
     EXPECT_EQ(b.inliers, a.inliers);
     EXPECT_NEAR(b.rms_px, a.rms_px, 1e-4);
+    EXPECT_EQ(b.flags, a.flags) << i;
   }
+  EXPECT_THAT(test::read_file(file_), HasSubstr(",0.4321,relocalized|high_residual\n"));
   const Eigen::Isometry3d M = (*back)[1].motion_m();
   EXPECT_LT((M.translation() - recs[1].t_mm * 1e-3).norm(), 1e-9);
 }
@@ -85,6 +93,23 @@ TEST_F(PoseCsv, ColumnsMatchedByNameExtraColumnsIgnored) {
   EXPECT_EQ((*r)[0].t_mm, Eigen::Vector3d(1.5, 2.5, -3.5));
 }
 
+TEST_F(PoseCsv, FilesWithoutTheFlagsColumnLoadAndUnknownFlagsAreSkipped) {
+  test::write_file(file_, kHeaderWithoutFlags + "0,1000,ok,1,0,0,0,0,0,0,50,40,0.5\n");
+  auto r = load_pose_csv(file_);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  ASSERT_EQ(r->size(), 1u);
+  EXPECT_EQ((*r)[0].flags, 0u);
+  // A later version's flag name is skipped, the known ones are read.
+  test::write_file(file_, kHeader + "0,1000,suspect,1,0,0,0,0,0,0,50,40,0.5,high_residual|from_the_future\n");
+  r = load_pose_csv(file_);
+  ASSERT_TRUE(r.ok()) << r.error().message;
+  EXPECT_EQ((*r)[0].flags, uint32_t{kFlagHighResidual});
+  std::string unknown;
+  EXPECT_EQ(parse_flags("jump_rejected| insufficient_points |x", &unknown),
+            uint32_t{kFlagJumpRejected | kFlagInsufficientPoints});
+  EXPECT_EQ(unknown, "x");
+}
+
 TEST_F(PoseCsv, HeaderOnlyIsEmpty) {
   test::write_file(file_, kHeader);
   auto r = load_pose_csv(file_);
@@ -96,24 +121,24 @@ TEST_F(PoseCsv, MalformedRows) {
   EXPECT_THAT(error_for(""), AllOf(HasSubstr("poses.csv"), HasSubstr("missing header")));
   EXPECT_THAT(error_for("frame,timestamp_ns,status\n"),
               AllOf(HasSubstr("poses.csv:1:"), HasSubstr("'qw'"), HasSubstr("column missing")));
-  EXPECT_THAT(error_for(kHeader + kRow1 + "1,2000,maybe,1,0,0,0,0,0,0,50,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + kRow1 + "1,2000,maybe,1,0,0,0,0,0,0,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:3:"), HasSubstr("'status'"), HasSubstr("'maybe'")));
-  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,abc,0,50,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,abc,0,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:2:"), HasSubstr("'ty_mm'"), HasSubstr("not a number")));
-  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,nan,50,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,nan,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:2:"), HasSubstr("'tz_mm'"), HasSubstr("not finite")));
   EXPECT_THAT(
       error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,0,50,40\n"),
-      AllOf(HasSubstr("poses.csv:2:"), HasSubstr("expected 13 columns"), HasSubstr("found 12")));
-  EXPECT_THAT(error_for(kHeader + kRow1 + "1,1000,ok,1,0,0,0,0,0,0,50,40,0.5\n"),
+      AllOf(HasSubstr("poses.csv:2:"), HasSubstr("expected 14 columns"), HasSubstr("found 12")));
+  EXPECT_THAT(error_for(kHeader + kRow1 + "1,1000,ok,1,0,0,0,0,0,0,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:3:"), HasSubstr("'timestamp_ns'")));
-  EXPECT_THAT(error_for(kHeader + kRow1 + "0,2000,ok,1,0,0,0,0,0,0,50,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + kRow1 + "0,2000,ok,1,0,0,0,0,0,0,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:3:"), HasSubstr("'frame'")));
-  EXPECT_THAT(error_for(kHeader + "0,1000,ok,0,0,0,0,0,0,0,50,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + "0,1000,ok,0,0,0,0,0,0,0,50,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:2:"), HasSubstr("qw..qz"), HasSubstr("not 1")));
-  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,0,-5,40,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,0,-5,40,0.5,\n"),
               AllOf(HasSubstr("poses.csv:2:"), HasSubstr("'landmarks'")));
-  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,0,5,4.5,0.5\n"),
+  EXPECT_THAT(error_for(kHeader + "0,1000,ok,1,0,0,0,0,0,0,5,4.5,0.5,\n"),
               AllOf(HasSubstr("poses.csv:2:"), HasSubstr("'inliers'")));
 }
 

@@ -45,6 +45,7 @@ TEST(PoseLog, WritesEveryPoseAsPoseCsvAndFlushesOnDestruction) {
       p.frame_set = 1000 + i;
       p.t_frame_set_ns = 5'000'000'000 + i;
       p.status = i % 10 == 0 ? PoseStatus::lost : PoseStatus::ok;
+      p.flags = i % 10 == 0 ? uint32_t{kFlagJumpRejected} : 0u;
       (*out)->publish(p);
     }
   }  // destructor drains the queue
@@ -54,6 +55,8 @@ TEST(PoseLog, WritesEveryPoseAsPoseCsvAndFlushesOnDestruction) {
   EXPECT_EQ((*rows)[7].frame, 1007);
   EXPECT_EQ((*rows)[7].t_ns, 5'000'000'007);
   EXPECT_EQ((*rows)[10].status, PoseStatus::lost);
+  EXPECT_EQ((*rows)[10].flags, uint32_t{kFlagJumpRejected});  // why it was lost
+  EXPECT_EQ((*rows)[7].flags, 0u);
   EXPECT_EQ((*rows)[7].landmarks, 321);
   EXPECT_NEAR((*rows)[7].t_mm.y(), -2.5, 1e-9);
   EXPECT_NEAR((*rows)[7].q.angularDistance(test::sample_pose().q), 0, 1e-9);
