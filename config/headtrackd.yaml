@@ -132,6 +132,8 @@ pose:
   template_average_max_deg: 1
   # weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px
   weight_observations: true
+  # also cap a template's weight by the scatter of its alignments about the solved poses, once seen in 3 solved frames (needs weight_observations)
+  measured_template_precision: true
   # Huber threshold on sqrt(weight) x residual in the pose solve with tracked templates (0 = off): precise-weighted observations with large residuals count less [px] range [0, 100]
   weighted_huber_px: 0
   # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]

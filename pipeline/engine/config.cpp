@@ -69,6 +69,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.template_average_frames", &pose.template_average_frames, 1, 10000, "", "a template becomes the running mean of up to this many aligned patches (1 = the first patch only)");
   s.add("pose.template_average_max_deg", &pose.template_average_max_deg, 0, 180, "deg", "patches are averaged into a template while the head is within this rotation of where it was taken");
   s.add("pose.weight_observations", &pose.weight_observations, "weight each observation in the solve by its expected precision: template-aligned keypoints by their alignment's predicted variance, detected ones by detector_sigma_px");
+  s.add("pose.measured_template_precision", &pose.measured_template_precision, "also cap a template's weight by the scatter of its alignments about the solved poses, once seen in 3 solved frames (needs weight_observations)");
   s.add("pose.weighted_huber_px", &pose.weighted_huber_px, 0, 100, "px", "Huber threshold on sqrt(weight) x residual in the pose solve with tracked templates (0 = off): precise-weighted observations with large residuals count less");
   s.add("pose.detector_sigma_px", &pose.detector_sigma_px, 0.01, 10, "px", "positional noise of a detected keypoint (SIFT), the reference for the weights");
 

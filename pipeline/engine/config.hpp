@@ -122,13 +122,20 @@ struct PoseConfig {
   // against detector positions of detector_sigma_px.
   bool weight_observations = true;
   double detector_sigma_px = 0.5;
+  // A template's weight is also capped by how its alignments scattered about the solved poses
+  // (a running mean of the squared residual, from its 3rd solved frame): the prediction misses
+  // relief, perspective change and the template's own noise (mri2 bare forehead: 0.5 px RMS
+  // residuals at a predicted 0.1-0.3 px).
+  bool measured_template_precision = true;
   // Huber on the weighted residual (sqrt(weight) x pixels) in the solve with tracked templates:
   // an observation weighted as very precise whose residual says otherwise (a template on relief
   // or by the coil rim: 1.5 px off at a predicted 0.08 px) counts less. At 3 px a detector
   // position (weight 1) inside the 2 px threshold is never down-weighted. Off by default (0):
   // 3 px helps the bare forehead (mri2 clinical 0.195 -> 0.120 mm, z-steps 0.127 -> 0.093,
   // rotation steps 0.401 -> 0.334) but broke pet4's leave-pair (300-frame laser run, frames
-  // 228-243: 0.3-0.7 -> ~4 mm); in every solve it also broke the eyebrow raise (1.3 -> 4.4 mm).
+  // 228-243: 0.3-0.7 -> ~4 mm: the relocalisation at 229 came out 3.9 mm off on 21 inliers and
+  // the landmarks added at that pose kept every later frame there); in every solve it also broke
+  // the eyebrow raise (1.3 -> 4.4 mm).
   double weighted_huber_px = 0;
   // Non-rigid regions (Tracker::reject_deforming_regions): in frames with this outlier fraction or
   // more, map cells of region_size_m whose observations move coherently against the head by more

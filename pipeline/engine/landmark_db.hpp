@@ -47,6 +47,11 @@ struct Landmark {
     // only continues a track, it does not find a landmark that went out of sight (turned away,
     // occluded) on a look-alike patch.
     int64_t last_frame = -1;
+    // Running mean of the squared residual (ideal px^2) of its aligned inlier observations at
+    // the solved pose (not saved): how precise its alignments turn out to be, which an
+    // alignment's own prediction misses (relief, perspective, the template's own noise).
+    double residual_px2 = 0;
+    int residuals = 0;
     // The landmark's projection minus the keypoint when taken (ideal px): added to aligned
     // observations (Tracker::add_template).
     Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();

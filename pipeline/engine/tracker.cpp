@@ -7,6 +7,7 @@
 #include <chrono>
 #include <Eigen/Eigenvalues>
 #include <cmath>
+#include <cstdlib>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -22,6 +23,11 @@ namespace headtrack {
 namespace {
 
 using Clock = std::chrono::steady_clock;
+
+// A template's measured residual scatter: a running mean over this many frames, used for its
+// weight from this many frames on.
+constexpr int kTemplateResidualFrames = 30;
+constexpr int kTemplateResidualMinFrames = 3;
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -255,7 +261,15 @@ void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const L
   // a floor for what it cannot see (perspective change within the template, calibration).
   if (config_.pose.weight_observations) {
     const double s_det = config_.pose.detector_sigma_px;
-    c.weight = s_det * s_det / (a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx);
+    double var = a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx;
+    // Once its alignments have been seen in a few solved frames, a template is weighted no
+    // more than their measured scatter allows: a quarter of the mean squared residual (half the
+    // per-axis variance: the residual also holds the reference's and the pose's errors). Measured
+    // on the mri2 bare forehead, z-steps / rotation steps: the full per-axis variance 0.113 /
+    // 0.505 mm, a quarter 0.104 / 0.404, none 0.127 / 0.401.
+    if (config_.pose.measured_template_precision && t.residuals >= kTemplateResidualMinFrames)
+      var = std::max(var, 0.25 * t.residual_px2);
+    c.weight = s_det * s_det / var;
   }
 }
 
@@ -584,7 +598,17 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     }
     if (!inliers[k]) continue;
     add_template(l, c, features[size_t(c)], f, M);
-    if (Landmark::Template* tp = l.template_for(c)) tp->last_frame = frame;
+    if (Landmark::Template* tp = l.template_for(c)) {
+      tp->last_frame = frame;
+      if (corr[k].aligned_px.allFinite()) {
+        const Eigen::Vector3d p = cameras_[size_t(c)].to_cam(M * l.X_ref);
+        if (p.z() > 1e-6) {
+          const double r2 = (cameras_[size_t(c)].project(p) - corr[k].ideal_px).squaredNorm();
+          tp->residual_px2 += (r2 - tp->residual_px2) / std::min(tp->residuals + 1, kTemplateResidualFrames);
+          ++tp->residuals;
+        }
+      }
+    }
     if (corr[k].aligned_px.allFinite()) average_template(l, c, features[size_t(c)], corr[k].aligned_px, M);
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
@@ -1156,6 +1180,9 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   const double outlier_fraction = outlier_fraction_of();
   if (sol.ill_conditioned) result.flags |= kFlagIllConditioned;
   if (sol.insufficient_points) result.flags |= kFlagInsufficientPoints;
+  // A pose found again on few landmarks (no prediction to confirm it) is suspect: pet4
+  // leave-pair, 300-frame laser run: 20 inliers, 4.8 mm off.
+  if ((result.flags & kFlagRelocalized) && !broad_relocalisation) result.flags |= kFlagInsufficientPoints;
   if (sol.rms_px > config_.pose.max_rms_px) result.flags |= kFlagHighResidual;
   // A frame with a region out of the solve is suspect, so it does not update the map either: new
   // landmarks there would be taken where the skin is only for now.
@@ -1180,11 +1207,14 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   if (history_.size() > 2) history_.erase(history_.begin());
 
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
-  // and frames with many outliers neither add nor move landmarks. Runs later, in
-  // apply_map_update().
+  // and frames with many outliers neither add nor move landmarks. Nor do relocalised ones: a
+  // pose found again on a few landmarks in a new view can be millimetres off, and landmarks
+  // added at it hold every later frame there (pet4 leave-pair, 300-frame laser run: a
+  // 20-inlier relocalisation 4.8 mm off, then frames 230-243 all ~5 mm off). The next frame
+  // tracked from it adds them. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
-  const bool updates_map =
-      !suspect && outlier_fraction <= config_.database.max_update_outlier_fraction;
+  const bool updates_map = !suspect && !(result.flags & kFlagRelocalized) &&
+                           outlier_fraction <= config_.database.max_update_outlier_fraction;
   if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database
     // before this job runs.

@@ -73,7 +73,7 @@ TEST(TrackingIntegration, Mri2TranslationStepsWithSkinStamp) {
 TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsKeepTheCoilOut) {
   // The bare forehead behind the coil's window: the coil rim 3-5 cm in front of the forehead
   // must stay out of the map (the working volume's near limit), and the faint skin needs the
-  // low detector threshold. Measured 0.157 mm over these 30 frames (0.31 mm without template
+  // low detector threshold. Measured 0.160 mm over these 30 frames (0.31 mm without template
   // tracking). Before the near limit and the threshold, 1 mm steps read as 2 mm or the pose held
   // to the coil (5.8 mm over 44 frames). Issue 3's 0.10 mm is not reached on the bare forehead.
   const auto o = render_and_track("mri2-bare-z", "--rig mri2 --motion robot-steps-z --frames 30 --seed 5");
@@ -93,6 +93,20 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsNeedTemplateTracking) {
   EXPECT_EQ(o[0].tracked, 1.0);
   EXPECT_LT(o[0].rmse_mm, 0.6);
   EXPECT_LT(o[0].rmse_mm, 0.7 * o[1].rmse_mm);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
+  // Faint skin: a template's alignments scatter more than their prediction says (relief,
+  // perspective, its own noise), and the most over-trusted ones pull the weakly determined tilt.
+  // Capping each template's weight by the scatter it showed in solved frames: measured over these
+  // 60 frames 0.104 mm, against 0.195 mm with the predicted precision only.
+  EngineConfig predicted_only;
+  predicted_only.pose.measured_template_precision = false;
+  const auto o = render_and_track_with("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1",
+                                       {EngineConfig{}, predicted_only});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_LT(o[0].rmse_mm, 0.15);
+  EXPECT_LT(o[0].rmse_mm, 0.75 * o[1].rmse_mm);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
