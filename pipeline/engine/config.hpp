@@ -134,8 +134,9 @@ struct PoseConfig {
   // 3 px helps the bare forehead (mri2 clinical 0.195 -> 0.120 mm, z-steps 0.127 -> 0.093,
   // rotation steps 0.401 -> 0.334) but broke pet4's leave-pair (300-frame laser run, frames
   // 228-243: 0.3-0.7 -> ~4 mm: the relocalisation at 229 came out 3.9 mm off on 21 inliers and
-  // the landmarks added at that pose kept every later frame there); in every solve it also broke
-  // the eyebrow raise (1.3 -> 4.4 mm).
+  // the landmarks added at that pose kept every later frame there). Still so with relocalised
+  // frames kept out of the map update and measured template precision on (a 6.8 mm relocalisation,
+  // then ~3 mm frames); in every solve it also broke the eyebrow raise (1.3 -> 4.4 mm).
   double weighted_huber_px = 0;
   // Non-rigid regions (Tracker::reject_deforming_regions): in frames with this outlier fraction or
   // more, map cells of region_size_m whose observations move coherently against the head by more

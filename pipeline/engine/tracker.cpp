@@ -7,7 +7,6 @@
 #include <chrono>
 #include <Eigen/Eigenvalues>
 #include <cmath>
-#include <cstdlib>
 #include <limits>
 #include <opencv2/imgcodecs.hpp>
 #include <opencv2/imgproc.hpp>
@@ -24,10 +23,11 @@ namespace {
 
 using Clock = std::chrono::steady_clock;
 
-// A template's measured residual scatter: a running mean over this many frames, used for its
-// weight from this many frames on.
+// A template's measured residual scatter (Tracker::place_aligned): a running mean over up to
+// kTemplateResidualFrames solved frames, used for its weight from kTemplateResidualMinFrames on.
 constexpr int kTemplateResidualFrames = 30;
 constexpr int kTemplateResidualMinFrames = 3;
+
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
