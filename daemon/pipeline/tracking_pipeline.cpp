@@ -441,7 +441,7 @@ void TrackingPipeline::pose_loop() {
       tracker_.estimate_pose(slot->frame_set, slot->t_dataset_ns, slot->features, slot->tracks,
                              slot->result, slot->job);
       slot->result.times.detect_ms = detect_ms;
-      if (slot->present < static_cast<int>(cameras_)) slot->result.flags |= kFlagCameraMissing;
+      if (slot->present < static_cast<int>(cameras_)) slot->result.record.flags |= kFlagCameraMissing;
       timings_.pose.record_ns(now_monotonic_ns() - t0);
     }
     to_publish_.push(slot);
@@ -495,7 +495,7 @@ void TrackingPipeline::publish_pose(Slot* slot, OutputSet* outputs) {
   p.t_mid_exposure_monotonic_ns = slot->t_mid_monotonic_ns;
   p.t_mid_exposure_realtime_ns = slot->t_mid_realtime_ns;
   p.status = r.record.status;
-  p.flags = r.flags;
+  p.flags = r.record.flags;
   p.reference_id = tracker_.reference_id();
   p.landmarks = r.record.landmarks;
   p.inliers = r.record.inliers;
@@ -515,7 +515,7 @@ void TrackingPipeline::publish_pose(Slot* slot, OutputSet* outputs) {
                tracking ? "" : describe_flags(p.flags));
   was_tracking_ = tracking;
   if (p.reference_id != last_reference_id_) {
-    if (r.flags & kFlagReferenceSet)
+    if (r.record.flags & kFlagReferenceSet)
       post_event(EventType::reference_reset, p.reference_id, "reference pose set");
     last_reference_id_ = p.reference_id;
   }

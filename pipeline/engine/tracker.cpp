@@ -537,7 +537,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   }
   map_centroid_ref_ = sum / double(keep.size());
   result.new_landmarks = static_cast<int>(keep.size());
-  result.flags |= kFlagReferenceSet;
+  result.record.flags |= kFlagReferenceSet;
   result.record.status = PoseStatus::ok;
   result.record.landmarks = static_cast<int>(keep.size());
   result.record.inliers = static_cast<int>(keep.size());
@@ -573,14 +573,15 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       ++l.matched;
       l.last_matched_frame = static_cast<int>(frame);
     }
+    const auto& pc = cameras_[size_t(c)];
+    const Eigen::Vector3d p_head = pc.to_cam(M * l.X_ref);  // where the head took it
     // Static-scene test: does the observation fit the landmark left where it was first seen
     // better than moved with the head? Decided only once the two predictions are well apart.
     if (!l.has_static_ref) {
       l.X_static_rig = M * l.X_ref;
       l.has_static_ref = true;
     } else {
-      const auto& pc = cameras_[size_t(c)];
-      const Eigen::Vector3d p_head = pc.to_cam(M * l.X_ref), p_static = pc.to_cam(l.X_static_rig);
+      const Eigen::Vector3d p_static = pc.to_cam(l.X_static_rig);
       if (p_head.z() > 1e-6 && p_static.z() > 1e-6) {
         const Eigen::Vector2d u_head = pc.project(p_head), u_static = pc.project(p_static);
         if ((u_head - u_static).norm() > 1.5) {
@@ -601,15 +602,15 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     if (Landmark::Template* tp = l.template_for(c)) {
       tp->last_frame = frame;
       if (corr[k].aligned_px.allFinite()) {
-        const Eigen::Vector3d p = cameras_[size_t(c)].to_cam(M * l.X_ref);
-        if (p.z() > 1e-6) {
-          const double r2 = (cameras_[size_t(c)].project(p) - corr[k].ideal_px).squaredNorm();
+        // Its measured scatter (place_aligned), then this patch into its mean.
+        if (p_head.z() > 1e-6) {
+          const double r2 = (pc.project(p_head) - corr[k].ideal_px).squaredNorm();
           tp->residual_px2 += (r2 - tp->residual_px2) / std::min(tp->residuals + 1, kTemplateResidualFrames);
           ++tp->residuals;
         }
+        average_template(l, c, features[size_t(c)], corr[k].aligned_px, M);
       }
     }
-    if (corr[k].aligned_px.allFinite()) average_template(l, c, features[size_t(c)], corr[k].aligned_px, M);
     if (counted[size_t(li)] == 1) {
       counted[size_t(li)] = 2;
       ++l.inliers;
@@ -1003,11 +1004,6 @@ void Tracker::reset_reference() { reset_requested_ = true; }
 
 void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
                             std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job) {
-  // The record carries the flags too (pose CSV), on every return below.
-  struct FlagsIntoRecord {
-    FrameResult& r;
-    ~FlagsIntoRecord() { r.record.flags = r.flags; }
-  } flags_into_record{result};
   job.pending = false;
   result.record.frame = frame;
   result.record.t_ns = t_ns;
@@ -1059,7 +1055,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.pose_ms = ms_since(t0);
   } else {
-    result.flags |= kFlagNoPrediction;
+    result.record.flags |= kFlagNoPrediction;
   }
   if (!solved) {
     // Relocalisation against the whole database (tracking lost, or the prediction failed).
@@ -1069,7 +1065,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       if (corr.size() >= 3) {
         estimation::solve_pose(cameras_, corr, *M0, opts, workspace_, sol);
         solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
-        if (solved) result.flags |= kFlagRelocalized;
+        if (solved) result.record.flags |= kFlagRelocalized;
       }
     }
     result.times.db_match_ms += ms_since(t0);
@@ -1131,7 +1127,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.database_size = static_cast<int>(db_.alive_count());
   if (!solved) {
     if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
-      result.flags |= kFlagInsufficientPoints;
+      result.record.flags |= kFlagInsufficientPoints;
     return;
   }
 
@@ -1151,7 +1147,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       const int typical = recent[recent.size() / 2];
       if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical &&
           2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
-        result.flags |= kFlagInsufficientPoints;
+        result.record.flags |= kFlagInsufficientPoints;
         return;
       }
     }
@@ -1163,32 +1159,32 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // (pet4 leave-pair: 150 mm and 50 deg in 4 frames, 103 inliers). With few inliers it is gated
   // too: a few blurred matches in a fast turn can agree on a wrong pose (14 inliers, 26 mm off).
   const bool broad_relocalisation =
-      (result.flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
+      (result.record.flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
   if (last_good_frame_ >= 0 && gap <= 5 && !broad_relocalisation) {
     const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
     const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
     if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
-      result.flags |= kFlagJumpRejected;
+      result.record.flags |= kFlagJumpRejected;
       return;  // lost: a stale pose is never repeated as valid
     }
     if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
         move_mm > 0.5 * config_.pose.jump_max_mm * gap)
-      result.flags |= kFlagHighVelocity;
+      result.record.flags |= kFlagHighVelocity;
   }
 
   const double outlier_fraction = outlier_fraction_of();
-  if (sol.ill_conditioned) result.flags |= kFlagIllConditioned;
-  if (sol.insufficient_points) result.flags |= kFlagInsufficientPoints;
+  if (sol.ill_conditioned) result.record.flags |= kFlagIllConditioned;
+  if (sol.insufficient_points) result.record.flags |= kFlagInsufficientPoints;
   // A pose found again on few landmarks (no prediction to confirm it) is suspect: pet4
   // leave-pair, 300-frame laser run: 20 inliers, 4.8 mm off.
-  if ((result.flags & kFlagRelocalized) && !broad_relocalisation) result.flags |= kFlagInsufficientPoints;
-  if (sol.rms_px > config_.pose.max_rms_px) result.flags |= kFlagHighResidual;
+  if ((result.record.flags & kFlagRelocalized) && !broad_relocalisation) result.record.flags |= kFlagInsufficientPoints;
+  if (sol.rms_px > config_.pose.max_rms_px) result.record.flags |= kFlagHighResidual;
   // A frame with a region out of the solve is suspect, so it does not update the map either: new
   // landmarks there would be taken where the skin is only for now.
   if (outlier_fraction > config_.pose.suspect_outlier_fraction || regions_dropped > 0)
-    result.flags |= kFlagNonRigidSuspected;
-  const bool suspect = result.flags & (kFlagIllConditioned | kFlagInsufficientPoints |
+    result.record.flags |= kFlagNonRigidSuspected;
+  const bool suspect = result.record.flags & (kFlagIllConditioned | kFlagInsufficientPoints |
                                        kFlagHighResidual | kFlagNonRigidSuspected);
 
   PoseRecord& r = result.record;
@@ -1213,7 +1209,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // 20-inlier relocalisation 4.8 mm off, then frames 230-243 all ~5 mm off). The next frame
   // tracked from it adds them. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
-  const bool updates_map = !suspect && !(result.flags & kFlagRelocalized) &&
+  const bool updates_map = !suspect && !(result.record.flags & kFlagRelocalized) &&
                            outlier_fraction <= config_.database.max_update_outlier_fraction;
   if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database

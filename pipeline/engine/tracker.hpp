@@ -33,8 +33,7 @@ struct StageTimes {
 };
 
 struct FrameResult {
-  PoseRecord record;       // status, motion since the reference (mm), landmarks, inliers, rms
-  uint32_t flags = 0;
+  PoseRecord record;       // status, motion since the reference (mm), landmarks, inliers, rms, flags
   estimation::Matrix6d covariance = estimation::Matrix6d::Zero();
   int features = 0;         // over all cameras
   int tracks = 0;           // triangulated this frame

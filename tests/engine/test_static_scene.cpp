@@ -185,7 +185,7 @@ TEST(SupportCollapse, PoseHeldByAFewInliersIsLostUntilTheViewSettles) {
   const auto r = tracker.track(frame, frame * 16'666'667LL, few);
   ++frame;
   EXPECT_EQ(r.record.status, PoseStatus::lost);
-  EXPECT_TRUE(r.flags & kFlagInsufficientPoints);
+  EXPECT_TRUE(r.record.flags & kFlagInsufficientPoints);
   // The same reduced view for a while: accepted once it is what the recent frames look like.
   int first_tracked = -1;
   for (int k = 0; k < 15 && first_tracked < 0; ++k, ++frame) {

@@ -53,6 +53,16 @@ Outcome render_and_track(const std::string& name, const std::string& sim_args) {
   return render_and_track_with(name, sim_args, {EngineConfig{}})[0];
 }
 
+// A default-on feature earns its place: with it (the default configuration) the sequence is
+// fully tracked under max_rmse_mm, and below max_ratio of the error without it.
+void expect_default_beats(const std::string& name, const std::string& sim_args, const EngineConfig& without,
+                          double max_rmse_mm, double max_ratio) {
+  const auto o = render_and_track_with(name, sim_args, {EngineConfig{}, without});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_LT(o[0].rmse_mm, max_rmse_mm);
+  EXPECT_LT(o[0].rmse_mm, max_ratio * o[1].rmse_mm);
+}
+
 TEST(TrackingIntegration, Pet4Clinical) {
   // Measured 0.014 mm over these 12 frames, 0.025 mm over 20 (issue 3 target for pet4
   // clinical: 0.20 mm; the bound keeps a margin).
@@ -88,11 +98,7 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsNeedTemplateTracking) {
   // frames: 0.40 mm with, 0.96 mm without.
   EngineConfig without;
   without.pose.template_tracking = false;
-  const auto o = render_and_track_with("mri2-bare-rot", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11",
-                                       {EngineConfig{}, without});
-  EXPECT_EQ(o[0].tracked, 1.0);
-  EXPECT_LT(o[0].rmse_mm, 0.6);
-  EXPECT_LT(o[0].rmse_mm, 0.7 * o[1].rmse_mm);
+  expect_default_beats("mri2-bare-rot", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11", without, 0.6, 0.7);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
@@ -102,11 +108,8 @@ TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasured
   // 60 frames 0.104 mm, against 0.195 mm with the predicted precision only.
   EngineConfig predicted_only;
   predicted_only.pose.measured_template_precision = false;
-  const auto o = render_and_track_with("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1",
-                                       {EngineConfig{}, predicted_only});
-  EXPECT_EQ(o[0].tracked, 1.0);
-  EXPECT_LT(o[0].rmse_mm, 0.15);
-  EXPECT_LT(o[0].rmse_mm, 0.75 * o[1].rmse_mm);
+  expect_default_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", predicted_only, 0.15,
+                       0.75);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
