@@ -16,6 +16,8 @@ detector:
   edge_threshold: 10
   # SIFT base blur [px] range [0.5, 5]
   sigma: 1.6
+  # finest SIFT octave: -1 = doubled image (Lowe), 0 = image resolution (~2-3x faster detection, finest scale lost: not for bare skin) range [-1, 0]
+  first_octave: -1
 
 masks:
   # strip mask [top, bottom, left, right], for all cameras or 4 per camera [px] range [0, 10000]

@@ -10,6 +10,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("detector.contrast_threshold", &detector.contrast_threshold, 0.001, 0.2, "", "SIFT contrast threshold");
   s.add("detector.edge_threshold", &detector.edge_threshold, 1, 100, "", "SIFT edge threshold");
   s.add("detector.sigma", &detector.sigma, 0.5, 5, "px", "SIFT base blur");
+  s.add("detector.first_octave", &detector.first_octave, -1, 0, "", "finest SIFT octave: -1 = doubled image (Lowe), 0 = image resolution (~2-3x faster detection, finest scale lost: not for bare skin)");
 
   s.add("masks.strip_px", &masks.strip_px, 0, 10000, 4, 64, "px", "strip mask [top, bottom, left, right], for all cameras or 4 per camera");
   s.add("masks.image_dir", &masks.image_dir, {}, "folder of camN.png masks (non-zero pixels are used); empty = none");

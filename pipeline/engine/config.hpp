@@ -19,6 +19,14 @@ struct DetectorConfig {
   double contrast_threshold = 0.005;
   double edge_threshold = 10;
   double sigma = 1.6;
+  // Finest octave (Lowe 2004 §3.3). -1: SIFT's base image doubled in size, as cv::SIFT always
+  // does; 0: detection on the image halved (area mean), which the doubling restores to the
+  // original resolution, so the pyramid is that of the image itself at a quarter of the work,
+  // and only the finest scale (blobs of ~1 px) is lost. Keypoints are mapped back to
+  // full-resolution pixels, and template alignment works on the full image either way. pet4
+  // clinical 20 fr: detection p50 609 -> 270 ms, 0.020 -> 0.019 mm; mri2 bare forehead z-steps:
+  // 0.104 -> 0.453 mm (its faint skin texture is the finest scale), so -1 stays the default.
+  int first_octave = -1;
 };
 
 struct MaskConfig {

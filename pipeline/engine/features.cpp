@@ -3,19 +3,50 @@
 
 #include <algorithm>
 #include <opencv2/features2d.hpp>
+#include <opencv2/imgproc.hpp>
 
 namespace headtrack {
 namespace {
+
+// cv::SIFT (4.6) doubles its input by linear resize, which samples input position c/2 - 1/4 at
+// doubled pixel c, and reports that pixel as c/2: every keypoint comes out a quarter input pixel
+// right of and below the feature (measured +0.25 px, features test; OpenCV 4.8 added
+// enable_precise_upscale for it). On the full-resolution path it is left as it is: corrected, the
+// mri2 bare forehead came out worse in 5 of 6 runs (mean 0.236 -> 0.304 mm), all through
+// template tracking (without it 0.186 / 0.188 mm), while pet4 and EuRoC hardly moved (pet4
+// clinical 0.020 -> 0.016, laser 0.034 -> 0.033, EuRoC vs OpenVINS 2.529 -> 2.515 mm). Not
+// understood yet; a global sub-pixel shift moves the mri2 figures by up to 3x either way
+// (z-steps seed 5: -0.25 px 0.100, 0 0.104, +0.125 0.271, +0.25 0.380, +0.5 0.176 mm).
+constexpr float kSiftOffset = 0.25f;
 
 class SiftDetector final : public FeatureDetector {
  public:
   explicit SiftDetector(const DetectorConfig& c)
       : sift_(cv::SIFT::create(c.max_features, c.octave_layers, c.contrast_threshold,
-                               c.edge_threshold, c.sigma)) {}
+                               c.edge_threshold, c.sigma)),
+        shrink_(1 << (c.first_octave + 1)) {}
 
   void detect(const cv::Mat& image, const cv::Mat& mask, FrameFeatures& out) override {
     out.keypoints.clear();
-    sift_->detectAndCompute(image, mask, out.keypoints, out.descriptors);
+    if (shrink_ == 1) {
+      // As cv::SIFT reports them: a quarter pixel right of and below the feature (see kSiftOffset).
+      sift_->detectAndCompute(image, mask, out.keypoints, out.descriptors);
+    } else {
+      // cv::SIFT always starts at octave -1 (its input doubled); on the image shrunk by 2^k
+      // that is octave k-1 of the original.
+      cv::resize(image, small_, cv::Size(), 1.0 / shrink_, 1.0 / shrink_, cv::INTER_AREA);
+      if (!mask.empty()) cv::resize(mask, small_mask_, small_.size(), 0, 0, cv::INTER_NEAREST);
+      sift_->detectAndCompute(small_, mask.empty() ? cv::noArray() : cv::InputArray(small_mask_),
+                              out.keypoints, out.descriptors);
+      // Small pixel i covers full-resolution pixels [s*i, s*i + s); the offset, uncorrected,
+      // would be half a full-resolution pixel here (pet4 clinical 20 fr: 0.033 mm, corrected 0.019).
+      const float sx = float(image.cols) / float(small_.cols), sy = float(image.rows) / float(small_.rows);
+      for (auto& kp : out.keypoints) {
+        kp.pt.x = (kp.pt.x - kSiftOffset + 0.5f) * sx - 0.5f;
+        kp.pt.y = (kp.pt.y - kSiftOffset + 0.5f) * sy - 0.5f;
+        kp.size *= sx;
+      }
+    }
     // Unit-norm rows make distance thresholds independent of the detector's scaling.
     for (int r = 0; r < out.descriptors.rows; ++r) {
       float* d = out.descriptors.ptr<float>(r);
@@ -28,6 +59,8 @@ class SiftDetector final : public FeatureDetector {
 
  private:
   cv::Ptr<cv::SIFT> sift_;
+  int shrink_;
+  cv::Mat small_, small_mask_;
 };
 
 }  // namespace
