@@ -90,7 +90,7 @@ class UnitFile : public ::testing::Test {
 
 TEST_F(UnitFile, NotifyWatchdogRestart) {
   EXPECT_EQ(one(unit_, "Service", "Type"), "notify");
-  EXPECT_EQ(one(unit_, "Service", "WatchdogSec"), "2s");
+  EXPECT_EQ(one(unit_, "Service", "WatchdogSec"), "10s");
   EXPECT_EQ(one(unit_, "Service", "Restart"), "on-failure");
   EXPECT_EQ(one(unit_, "Service", "RestartSec"), "1s");
   EXPECT_EQ(one(unit_, "Service", "RestartPreventExitStatus"), "78");
