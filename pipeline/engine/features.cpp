@@ -10,12 +10,13 @@ namespace {
 
 // cv::SIFT (4.6) doubles its input by linear resize, which samples input position c/2 - 1/4 at
 // doubled pixel c, and reports that pixel as c/2: every keypoint comes out a quarter input pixel
-// right of and below the feature (measured +0.25 px, features test; OpenCV 4.8 added
-// enable_precise_upscale for it). On the full-resolution path it is left as it is: corrected, the
-// mri2 bare forehead came out worse in 5 of 6 runs (mean 0.236 -> 0.304 mm), all through
-// template tracking (without it 0.186 / 0.188 mm), while pet4 and EuRoC hardly moved (pet4
-// clinical 0.020 -> 0.016, laser 0.034 -> 0.033, EuRoC vs OpenVINS 2.529 -> 2.515 mm). Not
-// understood yet; a global sub-pixel shift moves the mri2 figures by up to 3x either way
+// right of and below the feature (measured +0.25 px, features test; opencv/opencv#23123, fixed
+// after 4.6 by SIFT::create's enable_precise_upscale). On the full-resolution path it is left as
+// it is: corrected, the mri2 bare forehead came out worse in 5 of 6 development runs (mean
+// 0.236 -> 0.304 mm) and on 6 fresh seeds (0.227 -> 0.241 mm); on the z-steps run the change
+// came all through template tracking (without it 0.186 / 0.188 mm). pet4 and EuRoC hardly moved
+// (pet4 clinical 0.020 -> 0.016, laser 0.034 -> 0.033, EuRoC vs OpenVINS 2.529 -> 2.515 mm). Not
+// understood yet; any global sub-pixel shift moves single mri2 runs by up to 3x either way
 // (z-steps seed 5: -0.25 px 0.100, 0 0.104, +0.125 0.271, +0.25 0.380, +0.5 0.176 mm).
 constexpr float kSiftOffset = 0.25f;
 
