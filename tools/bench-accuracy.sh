@@ -12,6 +12,7 @@
 #            --seeds "41 42 43 44 45" --baseline-set pose.measured_template_precision=false
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. tools/bench-lib.sh
 RIG=mri2 MOTION=clinical FRAMES=60 SEEDS="31 32 33 34 35"
 BIN=build/bin BASE_BIN=""
 SETS=() BASE_SETS=() SIM_EXTRA=()
@@ -54,7 +55,8 @@ track() {
   echo "${rmse:-nan} ${tracked:-nan} ${fps:-nan}"
 }
 
-rows=()
+# Per-seed columns: ours, then the baseline's and the ratio.
+col_rmse=() col_tracked=() col_fps=() col_brmse=() col_btracked=() col_bfps=() col_ratio=()
 printf '%-6s %10s %9s %7s' seed rmse_mm tracked fps
 [ "$BASELINE" = 1 ] && printf ' | %10s %9s %7s | %6s' base_rmse tracked fps ratio
 printf '\n'
@@ -68,30 +70,28 @@ for seed in $SEEDS; do
   res=$(track "$BIN/headtrack-process" "$data" "$TMP/new$seed" "${SETS[@]}")
   read -r rmse tracked fps <<< "$res"
   printf '%-6s %10s %9s %7s' "$seed" "$rmse" "$tracked" "$fps"
-  row="$rmse $tracked $fps"
+  col_rmse+=("$rmse") col_tracked+=("$tracked") col_fps+=("$fps")
   if [ "$BASELINE" = 1 ]; then
     res=$(track "$BASE_BIN" "$data" "$TMP/base$seed" "${BASE_SETS[@]}")
     read -r brmse btracked bfps <<< "$res"
     ratio=$(awk -v a="$rmse" -v b="$brmse" 'BEGIN { if (b > 0) printf "%.3f", a / b; else print "nan" }')
     printf ' | %10s %9s %7s | %6s' "$brmse" "$btracked" "$bfps" "$ratio"
-    row="$row $brmse $btracked $bfps $ratio"
+    col_brmse+=("$brmse") col_btracked+=("$btracked") col_bfps+=("$bfps") col_ratio+=("$ratio")
   fi
   printf '\n'
-  rows+=("$row")
 done
-# Median and mean of each column.
-printf '%s\n' "${rows[@]}" | awk -v base="$BASELINE" '
-  { for (i = 1; i <= NF; ++i) { v[i, NR] = $i; s[i] += $i } n = NR; nf = NF }
-  END {
-    for (i = 1; i <= nf; ++i) {
-      m = 0; for (k = 1; k <= n; ++k) a[k] = v[i, k]
-      for (x = 1; x <= n; ++x) for (y = x + 1; y <= n; ++y) if (a[y] < a[x]) { t = a[x]; a[x] = a[y]; a[y] = t }
-      med[i] = (n % 2) ? a[(n + 1) / 2] : (a[n / 2] + a[n / 2 + 1]) / 2; mean[i] = s[i] / n
-    }
-    fmt = base ? "%-6s %10.3f %9.1f %7.2f | %10.3f %9.1f %7.2f | %6.3f\n" : "%-6s %10.3f %9.1f %7.2f\n"
-    printf fmt, "median", med[1], med[2], med[3], med[4], med[5], med[6], med[7]
-    printf fmt, "mean", mean[1], mean[2], mean[3], mean[4], mean[5], mean[6], mean[7]
-  }'
+# summary NAME STAT: one row, STAT (median or mean, tools/bench-lib.sh) of each column.
+summary() {
+  local stat=$2
+  printf '%-6s %10.3f %9.1f %7.2f' "$1" "$($stat "${col_rmse[@]}")" "$($stat "${col_tracked[@]}")" "$($stat "${col_fps[@]}")"
+  if [ "$BASELINE" = 1 ]; then
+    printf ' | %10.3f %9.1f %7.2f | %6.3f' "$($stat "${col_brmse[@]}")" "$($stat "${col_btracked[@]}")" \
+      "$($stat "${col_bfps[@]}")" "$($stat "${col_ratio[@]}")"
+  fi
+  printf '\n'
+}
+summary median median
+summary mean mean
 desc="$RIG $MOTION, $FRAMES frames, seeds $SEEDS, $(nproc) cores; tracked with: ${SETS[*]:-defaults}"
 [ "$BASELINE" = 1 ] && desc="$desc; baseline $BASE_BIN with: ${BASE_SETS[*]:-defaults}"
 echo "$desc"

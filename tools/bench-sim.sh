@@ -5,6 +5,7 @@
 #                                               [--threads N] [-- extra headtrack-sim options]
 set -euo pipefail
 cd "$(dirname "$0")/.."
+. tools/bench-lib.sh
 RIG=pet4 FRAMES=60 RUNS=3 THREADS=0 MOTION=laser
 BIN=${HEADTRACK_SIM:-}
 EXTRA=()
@@ -42,6 +43,5 @@ for i in $(seq 1 "$RUNS"); do
   rates+=("$rate") totals+=("$total")
   rm -rf "$out"
 done
-median() { printf '%s\n' "$@" | sort -g | awk '{ v[NR] = $1 } END { m = (NR % 2) ? v[(NR + 1) / 2] : (v[NR / 2] + v[NR / 2 + 1]) / 2; printf "%.2f", m }'; }
-echo "$RIG $MOTION, $FRAMES frames x $RUNS runs, $(nproc) cores: median $(median "${rates[@]}") frame sets/s" \
-     "(start-up included: $(median "${totals[@]}"))"
+echo "$RIG $MOTION, $FRAMES frames x $RUNS runs, $(nproc) cores: median $(printf %.2f "$(median "${rates[@]}")") frame sets/s" \
+     "(start-up included: $(printf %.2f "$(median "${totals[@]}")"))"

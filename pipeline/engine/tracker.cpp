@@ -1005,6 +1005,7 @@ void Tracker::reset_reference() { reset_requested_ = true; }
 void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
                             std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job) {
   job.pending = false;
+  uint32_t& flags = result.record.flags;  // why a frame is lost or suspect (pose_flags.hpp)
   result.record.frame = frame;
   result.record.t_ns = t_ns;
   result.record.status = PoseStatus::lost;
@@ -1055,7 +1056,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
     result.times.pose_ms = ms_since(t0);
   } else {
-    result.record.flags |= kFlagNoPrediction;
+    flags |= kFlagNoPrediction;
   }
   if (!solved) {
     // Relocalisation against the whole database (tracking lost, or the prediction failed).
@@ -1065,7 +1066,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       if (corr.size() >= 3) {
         estimation::solve_pose(cameras_, corr, *M0, opts, workspace_, sol);
         solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
-        if (solved) result.record.flags |= kFlagRelocalized;
+        if (solved) flags |= kFlagRelocalized;
       }
     }
     result.times.db_match_ms += ms_since(t0);
@@ -1127,7 +1128,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.database_size = static_cast<int>(db_.alive_count());
   if (!solved) {
     if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
-      result.record.flags |= kFlagInsufficientPoints;
+      flags |= kFlagInsufficientPoints;
     return;
   }
 
@@ -1147,7 +1148,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       const int typical = recent[recent.size() / 2];
       if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical &&
           2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
-        result.record.flags |= kFlagInsufficientPoints;
+        flags |= kFlagInsufficientPoints;
         return;
       }
     }
@@ -1159,33 +1160,33 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // (pet4 leave-pair: 150 mm and 50 deg in 4 frames, 103 inliers). With few inliers it is gated
   // too: a few blurred matches in a fast turn can agree on a wrong pose (14 inliers, 26 mm off).
   const bool broad_relocalisation =
-      (result.record.flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
+      (flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
   if (last_good_frame_ >= 0 && gap <= 5 && !broad_relocalisation) {
     const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
     const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
     if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
-      result.record.flags |= kFlagJumpRejected;
+      flags |= kFlagJumpRejected;
       return;  // lost: a stale pose is never repeated as valid
     }
     if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
         move_mm > 0.5 * config_.pose.jump_max_mm * gap)
-      result.record.flags |= kFlagHighVelocity;
+      flags |= kFlagHighVelocity;
   }
 
   const double outlier_fraction = outlier_fraction_of();
-  if (sol.ill_conditioned) result.record.flags |= kFlagIllConditioned;
-  if (sol.insufficient_points) result.record.flags |= kFlagInsufficientPoints;
+  if (sol.ill_conditioned) flags |= kFlagIllConditioned;
+  if (sol.insufficient_points) flags |= kFlagInsufficientPoints;
   // A pose found again on few landmarks (no prediction to confirm it) is suspect: pet4
   // leave-pair, 300-frame laser run: 20 inliers, 4.8 mm off.
-  if ((result.record.flags & kFlagRelocalized) && !broad_relocalisation) result.record.flags |= kFlagInsufficientPoints;
-  if (sol.rms_px > config_.pose.max_rms_px) result.record.flags |= kFlagHighResidual;
+  if ((flags & kFlagRelocalized) && !broad_relocalisation) flags |= kFlagInsufficientPoints;
+  if (sol.rms_px > config_.pose.max_rms_px) flags |= kFlagHighResidual;
   // A frame with a region out of the solve is suspect, so it does not update the map either: new
   // landmarks there would be taken where the skin is only for now.
   if (outlier_fraction > config_.pose.suspect_outlier_fraction || regions_dropped > 0)
-    result.record.flags |= kFlagNonRigidSuspected;
-  const bool suspect = result.record.flags & (kFlagIllConditioned | kFlagInsufficientPoints |
-                                       kFlagHighResidual | kFlagNonRigidSuspected);
+    flags |= kFlagNonRigidSuspected;
+  const bool suspect =
+      flags & (kFlagIllConditioned | kFlagInsufficientPoints | kFlagHighResidual | kFlagNonRigidSuspected);
 
   PoseRecord& r = result.record;
   r.status = suspect ? PoseStatus::suspect : PoseStatus::ok;
@@ -1209,7 +1210,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // 20-inlier relocalisation 4.8 mm off, then frames 230-243 all ~5 mm off). The next frame
   // tracked from it adds them. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
-  const bool updates_map = !suspect && !(result.record.flags & kFlagRelocalized) &&
+  const bool updates_map = !suspect && !(flags & kFlagRelocalized) &&
                            outlier_fraction <= config_.database.max_update_outlier_fraction;
   if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database
