@@ -18,6 +18,8 @@ detector:
   sigma: 1.6
   # finest SIFT octave: -1 = doubled image (Lowe), 0 = image resolution (~2-3x faster detection, finest scale lost: not for bare skin) range [-1, 0]
   first_octave: -1
+  # detect keypoints on every Nth frame set; in between the pose comes from template tracking alone (needs pose.template_tracking), with detection as the fallback when that is weak; 1 = every frame set [frames] range [1, 1000]
+  interval: 1
 
 masks:
   # strip mask [top, bottom, left, right], for all cameras or 4 per camera [px] range [0, 10000]

@@ -338,7 +338,7 @@ void TrackingPipeline::detect_worker(size_t index) {
     }
     for (size_t c = index; c < cameras_; c += detect_threads_) {
       const CameraFrame* f = slot->frames[c];
-      tracker_.detect(static_cast<int>(c), f ? f->image : cv::Mat(), slot->features[c]);
+      tracker_.detect(static_cast<int>(c), f ? f->image : cv::Mat(), slot->features[c], slot->keypoints);
     }
     {
       std::lock_guard lock(fork_mutex_);
@@ -374,6 +374,9 @@ void TrackingPipeline::detect_loop() {
     }
     const int64_t t0 = now_monotonic_ns();
     timings_.exposure_to_detect_start.record_ns(t0 - slot->t_mid_monotonic_ns);
+    // Decided on the pose stage's latest state, a set or two behind this one; a skipped set the
+    // templates cannot track is detected in the pose stage.
+    slot->keypoints = tracker_.detection_due(slot->frame_set);
     if (detect_threads_ > 1) {
       {
         std::lock_guard lock(fork_mutex_);
@@ -385,7 +388,7 @@ void TrackingPipeline::detect_loop() {
     }
     for (size_t c = 0; c < cameras_; c += detect_threads_) {
       const CameraFrame* f = slot->frames[c];
-      tracker_.detect(static_cast<int>(c), f ? f->image : cv::Mat(), slot->features[c]);
+      tracker_.detect(static_cast<int>(c), f ? f->image : cv::Mat(), slot->features[c], slot->keypoints);
     }
     if (detect_threads_ > 1) {
       std::unique_lock lock(fork_mutex_);
@@ -437,10 +440,8 @@ void TrackingPipeline::pose_loop() {
     }
     if (!slot->end_of_stream) {
       const int64_t t0 = now_monotonic_ns();
-      const double detect_ms = slot->result.times.detect_ms;
       tracker_.estimate_pose(slot->frame_set, slot->t_dataset_ns, slot->features, slot->tracks,
                              slot->result, slot->job);
-      slot->result.times.detect_ms = detect_ms;
       if (slot->present < static_cast<int>(cameras_)) slot->result.record.flags |= kFlagCameraMissing;
       timings_.pose.record_ns(now_monotonic_ns() - t0);
     }

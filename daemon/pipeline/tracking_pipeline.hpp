@@ -132,6 +132,7 @@ class TrackingPipeline final : public FrameSink {
     int64_t t_mid_monotonic_ns = 0, t_mid_realtime_ns = 0;
     int64_t t_complete_monotonic_ns = 0;
     std::vector<FrameFeatures> features;
+    bool keypoints = true;  // detect keypoints (Tracker::detection_due), or keep the images only
     std::vector<Track> tracks;
     FrameResult result;
     MapUpdateJob job;

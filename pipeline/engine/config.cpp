@@ -11,6 +11,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("detector.edge_threshold", &detector.edge_threshold, 1, 100, "", "SIFT edge threshold");
   s.add("detector.sigma", &detector.sigma, 0.5, 5, "px", "SIFT base blur");
   s.add("detector.first_octave", &detector.first_octave, -1, 0, "", "finest SIFT octave: -1 = doubled image (Lowe), 0 = image resolution (~2-3x faster detection, finest scale lost: not for bare skin)");
+  s.add("detector.interval", &detector.interval, 1, 1000, "frames", "detect keypoints on every Nth frame set; in between the pose comes from template tracking alone (needs pose.template_tracking), with detection as the fallback when that is weak; 1 = every frame set");
 
   s.add("masks.strip_px", &masks.strip_px, 0, 10000, 4, 64, "px", "strip mask [top, bottom, left, right], for all cameras or 4 per camera");
   s.add("masks.image_dir", &masks.image_dir, {}, "folder of camN.png masks (non-zero pixels are used); empty = none");

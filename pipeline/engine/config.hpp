@@ -27,6 +27,14 @@ struct DetectorConfig {
   // clinical 20 fr: detection p50 609 -> 270 ms, 0.020 -> 0.019 mm; mri2 bare forehead z-steps:
   // 0.104 -> 0.453 mm (its faint skin texture is the finest scale), so -1 stays the default.
   int first_octave = -1;
+  // Keypoint detection on every Nth frame set only. In between, the pose comes from template
+  // tracking alone (Tracker::track_by_templates): every landmark's template aligned around its
+  // projection at the constant-velocity prediction, then Gauss-Newton as usual. A frame whose
+  // template solve is weak (few inliers against the recent frames, many outliers, a high RMS,
+  // no velocity yet) is detected after all, and so is the frame after a suspect or lost one.
+  // Needs pose.template_tracking. SIFT is most of a frame's time (mri2 ~190 of ~210 ms on 2
+  // cores), so this is the rate lever for the daemon; 1 = detect every frame set (the papers).
+  int interval = 1;
 };
 
 struct MaskConfig {

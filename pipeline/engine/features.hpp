@@ -21,6 +21,8 @@ struct FrameFeatures {
   // The image the patches were cut from (an owned copy), for template tracking of landmarks
   // whose keypoint was not re-detected (Tracker::track_templates); empty when it is off.
   cv::Mat image;
+  // A frame set that skipped detection (detector.interval): only `image` is set.
+  bool skipped = false;
 
   size_t size() const { return keypoints.size(); }
 };

@@ -168,8 +168,14 @@ void Tracker::update_facial_masks(const Eigen::Isometry3d& M) {
   }
 }
 
-void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
+void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out, bool keypoints) {
   out = FrameFeatures{};
+  const bool can_skip = config_.pose.patch_refinement && config_.pose.template_tracking;
+  if (!keypoints && can_skip) {
+    out.skipped = true;
+    if (!image.empty()) out.image = image.clone();
+    return;
+  }
   if (image.empty()) return;
   detectors_[size_t(camera)]->detect(image, mask_for(camera), out);
   compute_ideal_pixels(rig_.cameras[size_t(camera)], out);
@@ -179,6 +185,40 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out) {
     extract_patches(image, points, patch_geometry_, out.patches);
     if (config_.pose.template_tracking) out.image = image.clone();
   }
+}
+
+bool Tracker::detection_due(int64_t frame) const {
+  if (config_.detector.interval <= 1 || !config_.pose.patch_refinement || !config_.pose.template_tracking)
+    return true;
+  const int64_t last = last_detected_frame_.load();
+  return detection_needed_.load() || last < 0 || frame - last >= config_.detector.interval || frame < last;
+}
+
+void Tracker::detect_cameras(const std::vector<cv::Mat>& images, std::vector<FrameFeatures>& features,
+                             bool keypoints) {
+  const size_t n = std::min(images.size(), features.size());
+  const size_t workers = config_.threads > 0 ? size_t(config_.threads)
+                                             : std::max<size_t>(1, std::thread::hardware_concurrency());
+  std::vector<std::thread> pool;
+  std::atomic<size_t> next{0};
+  auto work = [&] {
+    for (size_t c = next++; c < n; c = next++) detect(static_cast<int>(c), images[c], features[c], keypoints);
+  };
+  if (keypoints)  // keeping the images only is a copy each: not worth threads
+    for (size_t w = 1; w < std::min(workers, n); ++w) pool.emplace_back(work);
+  work();
+  for (auto& t : pool) t.join();
+}
+
+void Tracker::detect_skipped(std::vector<FrameFeatures>& features, std::vector<Track>& tracks,
+                             FrameResult& result) {
+  const auto t0 = Clock::now();
+  std::vector<cv::Mat> images;  // detect() starts by clearing the features it fills
+  for (const auto& f : features) images.push_back(f.image);
+  detect_cameras(images, features, true);
+  result.times.detect_ms += ms_since(t0);
+  tracks.clear();
+  match_views(features, tracks, result);
 }
 
 void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
@@ -374,6 +414,39 @@ std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
   o.pivot_rig = b.M * map_centroid_ref_;
   return estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9,
                              double(t_ns) * 1e-9, o);
+}
+
+namespace {
+// A template-only solve (detector.interval) stands when it keeps this fraction of the inliers
+// of the recent frames; with fewer, templates were lost (fast motion, a turn beyond
+// pose.patch_max_rotation_deg, occlusion) and the frame is detected after all.
+constexpr double kTemplateOnlyMinSupport = 0.6;
+}  // namespace
+
+bool Tracker::track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
+                                 std::vector<estimation::Correspondence>& corr,
+                                 std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol) {
+  // Only on a steady track: the previous frame solved, a velocity known, no region out of the
+  // solve for non-rigid motion (that needs the keypoint matches' rematching).
+  if (db_.alive_count() == 0 || last_good_frame_ != frame - 1 || history_.size() < 2 ||
+      !nonrigid_regions_.empty() || recent_inliers_.size() < 3)
+    return false;
+  const auto start = predict(t_ns);
+  if (!start) return false;
+  corr.clear();
+  corr_feature.clear();
+  if (track_templates(frame, features, *start, corr, corr_feature) < config_.pose.min_inliers) return false;
+  estimation::PoseSolverOptions opts = solver_options();
+  opts.weighted_huber_px = config_.pose.weighted_huber_px;  // as for tracked templates on full frames
+  estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
+  if (!sol.ok()) return false;
+  std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
+  std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
+  const double typical = recent[recent.size() / 2];
+  const double outliers = 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
+  return sol.num_inliers >= config_.pose.min_inliers && sol.num_inliers >= kTemplateOnlyMinSupport * typical &&
+         outliers < config_.pose.region_trigger_outlier_fraction && sol.rms_px <= config_.pose.max_rms_px &&
+         !sol.ill_conditioned && !sol.insufficient_points;
 }
 
 estimation::PoseSolverOptions Tracker::solver_options() const {
@@ -1010,7 +1083,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.record.t_ns = t_ns;
   result.record.status = PoseStatus::lost;
   result.features = 0;
-  for (const auto& f : features) result.features += static_cast<int>(f.size());
   std::unique_lock lock(db_mutex_);
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
@@ -1018,6 +1090,41 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     reset_tracking_locked();
     last_M_ = Eigen::Isometry3d::Identity();
   }
+  // Whatever way this returns, the next frame set is detected unless the last few tracked well.
+  struct NextDetection {
+    Tracker& tracker;
+    const FrameResult& result;
+    ~NextDetection() {
+      int& steady = tracker.steady_frames_;
+      steady = result.record.status == PoseStatus::ok ? steady + 1 : 0;
+      tracker.detection_needed_ = steady < kSteadyFramesBeforeSkipping;
+    }
+  } next_detection{*this, result};
+
+  std::vector<estimation::Correspondence> corr;
+  std::vector<std::array<int, 2>> corr_feature;
+  estimation::PoseSolution sol;
+  // A frame set that skipped detection (detector.interval) is tracked by its templates, or
+  // detected now when that is weak.
+  bool template_only = false;
+  if (!features.empty() && std::all_of(features.begin(), features.end(),
+                                       [](const FrameFeatures& f) { return f.skipped; })) {
+    const auto t_templates = Clock::now();
+    template_only = track_by_templates(frame, t_ns, features, corr, corr_feature, sol);
+    result.times.pose_ms += ms_since(t_templates);
+    if (!template_only) {
+      corr.clear();
+      corr_feature.clear();
+      sol = estimation::PoseSolution{};
+      lock.unlock();  // the map update may run meanwhile
+      detect_skipped(features, tracks, result);
+      lock.lock();
+    }
+  }
+  result.template_only = template_only;
+  if (!template_only) last_detected_frame_ = frame;
+  for (const auto& f : features) result.features += static_cast<int>(f.size());
+
   auto t0 = Clock::now();
   if (db_.alive_count() == 0) {
     t0 = Clock::now();
@@ -1036,15 +1143,14 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   // Frame <-> database matching, guided by the predicted pose.
   t0 = Clock::now();
-  std::vector<estimation::Correspondence> corr;
-  std::vector<std::array<int, 2>> corr_feature;
-  estimation::PoseSolution sol;
   const auto opts = solver_options();
   const int gap = last_good_frame_ >= 0 ? static_cast<int>(frame - last_good_frame_) : 1 << 30;
   std::optional<Eigen::Isometry3d> start;
-  if (gap <= 5) start = predict(t_ns);
-  bool solved = false;
-  if (start) {
+  if (gap <= 5 && !template_only) start = predict(t_ns);
+  bool solved = template_only;
+  if (template_only) {
+    // Solved already, on templates only.
+  } else if (start) {
     // A wider window when only one previous pose is known (no velocity yet) or frames were lost.
     const double radius = config_.database.search_radius_px * (history_.size() < 2 || gap > 1 ? 3 : 1);
     guided_match(features, *start, radius, corr, corr_feature);
@@ -1054,7 +1160,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
       solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
     }
-    result.times.pose_ms = ms_since(t0);
+    result.times.pose_ms += ms_since(t0);
   } else {
     flags |= kFlagNoPrediction;
   }
@@ -1073,11 +1179,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   }
   // On the first pass's matches: they were taken around the prediction, so static scene was
   // matched where it is, while the second pass would look for it where a wrong pose put it.
-  if (solved && config_.database.separate_static_motion) separate_static_scene(corr, corr_feature, sol);
+  if (solved && !template_only && config_.database.separate_static_motion) separate_static_scene(corr, corr_feature, sol);
   const auto outlier_fraction_of = [&] {
     return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
   };
-  if (solved) {
+  if (solved && !template_only) {
     // Second pass with a tight window around the solved pose: recovers matches the wider,
     // prediction-centred window rejected as ambiguous.
     t0 = Clock::now();
@@ -1120,7 +1226,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     result.times.pose_ms += ms_since(t0);
   }
   double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
-  if (solved && config_.pose.region_rejection &&
+  if (solved && !template_only && config_.pose.region_rejection &&
       (!nonrigid_regions_.empty() || outlier_fraction_of() >= config_.pose.region_trigger_outlier_fraction))
     regions_dropped = reject_deforming_regions(frame, features, corr, corr_feature, sol);
 
@@ -1235,22 +1341,12 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 }
 
 FrameResult Tracker::process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images) {
-  const size_t n = rig_.cameras.size();
-  std::vector<FrameFeatures> features(n);
+  std::vector<FrameFeatures> features(rig_.cameras.size());
   const auto t0 = Clock::now();
-  const size_t workers = config_.threads > 0 ? size_t(config_.threads)
-                                             : std::max<size_t>(1, std::thread::hardware_concurrency());
-  std::vector<std::thread> pool;
-  std::atomic<size_t> next{0};
-  auto work = [&] {
-    for (size_t c = next++; c < n; c = next++) detect(static_cast<int>(c), images[c], features[c]);
-  };
-  for (size_t w = 1; w < std::min(workers, n); ++w) pool.emplace_back(work);
-  work();
-  for (auto& t : pool) t.join();
+  detect_cameras(images, features, detection_due(frame));
   const double detect_ms = ms_since(t0);
   FrameResult r = track(frame, t_ns, features);
-  r.times.detect_ms = detect_ms;
+  r.times.detect_ms += detect_ms;  // plus a skipped set's late detection
   return r;
 }
 

@@ -40,6 +40,8 @@ struct FrameResult {
   int correspondences = 0;  // frame <-> database matches given to the solver
   int new_landmarks = 0;
   int database_size = 0;
+  // The pose came from template tracking alone, without keypoint detection (detector.interval).
+  bool template_only = false;
   StageTimes times;
 };
 
@@ -77,8 +79,13 @@ class Tracker {
   void update_static_masks(const std::vector<double>& strip_px, const std::string& image_dir);
 
   // Stage 1, thread-safe across cameras (one detector per camera): image -> features. An empty
-  // image (dropped frame) gives no features.
-  void detect(int camera, const cv::Mat& image, FrameFeatures& out);
+  // image (dropped frame) gives no features. keypoints = false (a frame set that
+  // detection_due() skips) keeps only the image, for template tracking.
+  void detect(int camera, const cv::Mat& image, FrameFeatures& out, bool keypoints = true);
+  // Whether frame set `frame` should be detected (detector.interval): every Nth one, and any
+  // after a frame that was not tracked well. Thread-safe; a frame set detected without keypoints
+  // that then cannot be tracked by its templates is detected by estimate_pose() itself.
+  bool detection_due(int64_t frame) const;
   // Stage 2: features of all cameras -> pose, and the map update, in one call.
   FrameResult track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features);
 
@@ -123,6 +130,16 @@ class Tracker {
     Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
   };
   std::optional<Eigen::Isometry3d> predict(int64_t t_ns) const;
+  // A frame set without keypoints (detector.interval): its pose from template tracking alone
+  // around the prediction. False when there is no velocity yet or the solve is weak (the caller
+  // then detects).
+  bool track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
+                          std::vector<estimation::Correspondence>& corr,
+                          std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol);
+  // detect() for every camera, in parallel (EngineConfig::threads) when keypoints are wanted.
+  void detect_cameras(const std::vector<cv::Mat>& images, std::vector<FrameFeatures>& features, bool keypoints);
+  // Keypoints for a frame set that skipped them, from the images it kept, and its tracks.
+  void detect_skipped(std::vector<FrameFeatures>& features, std::vector<Track>& tracks, FrameResult& result);
   // Projects the database with motion M and matches it to the features near each projection.
   void guided_match(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                     double radius_px, std::vector<estimation::Correspondence>& corr,
@@ -210,6 +227,15 @@ class Tracker {
   std::vector<History> history_;  // last good poses, newest last (at most 2)
   std::deque<int> recent_inliers_;  // of the last solved frames, for the support-collapse gate
   int64_t last_good_frame_ = -1;
+  std::atomic<int64_t> last_detected_frame_{-1};  // detection_due()
+  std::atomic<bool> detection_needed_{true};
+  // Frame sets tracked ok in a row (pose stage). Skipping detection waits for this many after a
+  // lost or suspect one: the map near a new view is young then, its landmarks added at poses
+  // that may be off, and templates alone would hold that error where keypoint matches to the
+  // older map correct it (pet4 laser 300 frames, after a leave-pair transit: 1.6-2.0 mm for
+  // 12 frames without the wait).
+  static constexpr int kSteadyFramesBeforeSkipping = 8;
+  int steady_frames_ = 0;
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists
   double volume_radius_m_ = 0.15;

@@ -89,12 +89,14 @@ bool wait_for_socket(const std::string& path, std::chrono::milliseconds timeout)
   return false;
 }
 
-TEST(Daemon, MaxPaceReplayPublishesEveryPoseAccuratelyAndExitsAtTheEnd) {
+// Replays the phantom as fast as the daemon goes and checks that every frame set became one
+// accurate pose, in sequence, and that the daemon exits at the end.
+void expect_max_pace_replay_publishes_every_pose(const std::vector<std::string>& extra) {
   auto dataset = load_dataset(phantom());
   ASSERT_TRUE(dataset.ok()) << dataset.error().message;
   UdpReceiver rx;
   DaemonRun run(concat({set("replay.speed=0"), set("pipeline.latest_frame_wins=false"),
-                  set("udp.destinations=[\"" + rx.destination() + "\"]")}));
+                  set("udp.destinations=[\"" + rx.destination() + "\"]"), extra}));
   DaemonProcess d(run.args, {}, run.dir / "log");
   std::vector<PublishedPose> poses;
   std::vector<TrackerEvent> events;
@@ -145,6 +147,16 @@ TEST(Daemon, MaxPaceReplayPublishesEveryPoseAccuratelyAndExitsAtTheEnd) {
   bool started = false;
   for (const auto& e : events) started |= e.type == EventType::daemon_started;
   EXPECT_TRUE(started);
+}
+
+TEST(Daemon, MaxPaceReplayPublishesEveryPoseAccuratelyAndExitsAtTheEnd) {
+  expect_max_pace_replay_publishes_every_pose({});
+}
+
+TEST(Daemon, MaxPaceReplayWithDetectionOnEveryFourthFrameSet) {
+  // detector.interval: the detect stage skips keypoints on most sets, the pose stage tracks
+  // them by their templates (and detects a set itself when that is weak).
+  expect_max_pace_replay_publishes_every_pose(set("detector.interval=4"));
 }
 
 TEST(Daemon, NotifySequenceReadyBeforeWatchdogStatusAndCleanStop) {

@@ -18,6 +18,7 @@ namespace {
 struct Outcome {
   double rmse_mm = 1e9;
   double tracked = 0;
+  double template_only = 0;  // fraction of frame sets tracked without detection
 };
 
 // Renders one sequence and tracks it once per configuration.
@@ -43,7 +44,8 @@ std::vector<Outcome> render_and_track_with(const std::string& name, const std::s
     if (!report || !report->rmse_global_mm) return out;
     std::printf("%s (configuration %zu): %.3f mm, %.1f %% tracked\n", name.c_str(), k,
                 *report->rmse_global_mm, 100 * report->tracked_fraction);
-    out[k] = {*report->rmse_global_mm, report->tracked_fraction};
+    out[k] = {*report->rmse_global_mm, report->tracked_fraction,
+              double(summary->template_only) / double(std::max<size_t>(1, summary->frames))};
   }
   std::filesystem::remove_all(dir);
   return out;
@@ -110,6 +112,36 @@ TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasured
   predicted_only.pose.measured_template_precision = false;
   expect_default_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", predicted_only, 0.15,
                        0.75);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadClinicalTracksBetweenDetectionsByTemplates) {
+  // detector.interval 4: keypoints on every 4th frame set once tracking is steady (8 ok sets),
+  // the others tracked by their templates alone around the predicted pose. Measured over these
+  // 40 frames: 0.226 mm with 24 of 40 sets template-only, 0.261 mm detecting every set; over
+  // seeds 41-45 (60 frames) medians 0.236 / 0.207 mm, means 0.212 / 0.240 mm, at 16.7 / 5.3
+  // frame sets/s (tools/bench-accuracy.sh).
+  EngineConfig every_fourth;
+  every_fourth.detector.interval = 4;
+  const auto o = render_and_track_with("mri2-bare-interval", "--rig mri2 --motion clinical --frames 40 --seed 2",
+                                       {every_fourth, EngineConfig{}});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_GE(o[0].template_only, 0.5);
+  EXPECT_EQ(o[1].template_only, 0.0);
+  EXPECT_LT(o[0].rmse_mm, 0.3);
+  EXPECT_LT(o[0].rmse_mm, 1.5 * o[1].rmse_mm);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsFallBackToDetection) {
+  // 1 deg steps every other frame move the forehead ~8 px between frame sets, beyond a template's
+  // search: the constant-velocity prediction misses and the skipped sets are detected after all,
+  // so nothing is lost and the error stays that of detecting every set. Measured over these 24
+  // frames: 0.469 mm, against 0.404 mm detecting every set (seeds 41-45: medians 0.364 / 0.409).
+  EngineConfig every_fourth;
+  every_fourth.detector.interval = 4;
+  const auto o = render_and_track_with("mri2-bare-rot-interval", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11",
+                                       {every_fourth, EngineConfig{}});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_LT(o[0].rmse_mm, 1.5 * o[1].rmse_mm);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {

@@ -125,6 +125,7 @@ Result<OfflineSummary> run_offline(const Dataset& dataset, const EngineConfig& c
       sum_rms += r.record.rms_px;
     }
     sum_feat += r.features;
+    if (r.template_only) ++s.template_only;
     t_load.push_back(cur.load_ms);
     t_detect.push_back(r.times.detect_ms);
     t_cross.push_back(r.times.cross_view_ms);
@@ -174,6 +175,11 @@ std::string format_summary(const OfflineSummary& s) {
   o << buf;
   std::snprintf(buf, sizeof buf, "speed: %.2f frame sets/s (%.1f s wall)\n", s.frames_per_s, s.wall_s);
   o << buf;
+  if (s.template_only > 0) {
+    std::snprintf(buf, sizeof buf, "template-only frame sets (no detection, detector.interval): %zu (%.1f %%)\n",
+                  s.template_only, 100.0 * double(s.template_only) / double(std::max<size_t>(1, s.frames)));
+    o << buf;
+  }
   o << "stage times [ms] median / mean / p95:\n";
   const std::pair<const char*, const StageSummary*> rows[] = {
       {"load (prefetched)", &s.load}, {"detect", &s.detect}, {"cross-view", &s.cross_view},

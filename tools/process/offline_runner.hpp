@@ -30,6 +30,7 @@ struct StageSummary {
 struct OfflineSummary {
   size_t frames = 0;
   size_t ok = 0, suspect = 0, lost = 0;
+  size_t template_only = 0;  // frame sets tracked without keypoint detection (detector.interval)
   double mean_landmarks = 0, mean_inliers = 0, mean_rms_px = 0;
   double mean_features = 0;
   size_t final_database_size = 0;
