@@ -376,7 +376,7 @@ void TrackingPipeline::detect_loop() {
     timings_.exposure_to_detect_start.record_ns(t0 - slot->t_mid_monotonic_ns);
     // Decided on the pose stage's latest state, a set or two behind this one; a skipped set the
     // templates cannot track is detected in the pose stage.
-    slot->keypoints = tracker_.detection_due(slot->frame_set);
+    slot->keypoints = tracker_.detection_due();
     if (detect_threads_ > 1) {
       {
         std::lock_guard lock(fork_mutex_);

@@ -31,7 +31,8 @@ struct DetectorConfig {
   // tracking alone (Tracker::track_by_templates): every landmark's template aligned around its
   // projection at the constant-velocity prediction, then Gauss-Newton as usual. A frame whose
   // template solve is weak (few inliers against the recent frames, many outliers, a high RMS,
-  // no velocity yet) is detected after all, and so is the frame after a suspect or lost one.
+  // no velocity yet) is detected after all, and every frame is detected until 8 in a row were
+  // tracked ok (after the start, a suspect or a lost one).
   // Needs pose.template_tracking. SIFT is most of a frame's time (mri2 ~190 of ~210 ms on 2
   // cores), so this is the rate lever for the daemon; 1 = detect every frame set (the papers).
   int interval = 1;

@@ -187,11 +187,14 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out, bool 
   }
 }
 
-bool Tracker::detection_due(int64_t frame) const {
+bool Tracker::detection_due() {
   if (config_.detector.interval <= 1 || !config_.pose.patch_refinement || !config_.pose.template_tracking)
     return true;
-  const int64_t last = last_detected_frame_.load();
-  return detection_needed_.load() || last < 0 || frame - last >= config_.detector.interval || frame < last;
+  // Counted in sets decided, not frame numbers: the daemon drops sets that queue up behind a
+  // detected one, and counting those would detect every set that follows one.
+  const bool due = detection_needed_.load() || skipped_since_detection_.load() + 1 >= config_.detector.interval;
+  skipped_since_detection_ = due ? 0 : skipped_since_detection_.load() + 1;
+  return due;
 }
 
 void Tracker::detect_cameras(const std::vector<cv::Mat>& images, std::vector<FrameFeatures>& features,
@@ -421,21 +424,27 @@ namespace {
 // of the recent frames; with fewer, templates were lost (fast motion, a turn beyond
 // pose.patch_max_rotation_deg, occlusion) and the frame is detected after all.
 constexpr double kTemplateOnlyMinSupport = 0.6;
+// ... and only this soon after the last solved set: the daemon drops the sets that queue up
+// behind a detected one (pipeline.latest_frame_wins), ~12 at 60 Hz behind a 190 ms detection.
+constexpr int64_t kTemplateOnlyMaxGapNs = 250'000'000;
 }  // namespace
 
 bool Tracker::track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
                                  std::vector<estimation::Correspondence>& corr,
                                  std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol) {
-  // Only on a steady track: the previous frame solved, a velocity known, no region out of the
+  // Only on a steady track: the last set solved recently, a velocity known, no region out of the
   // solve for non-rigid motion (that needs the keypoint matches' rematching).
-  if (db_.alive_count() == 0 || last_good_frame_ != frame - 1 || history_.size() < 2 ||
-      !nonrigid_regions_.empty() || recent_inliers_.size() < 3)
+  if (db_.alive_count() == 0 || last_good_frame_ < 0 || frame <= last_good_frame_ || history_.size() < 2 ||
+      t_ns - history_.back().t_ns > kTemplateOnlyMaxGapNs || !nonrigid_regions_.empty() ||
+      recent_inliers_.size() < 3)
     return false;
   const auto start = predict(t_ns);
   if (!start) return false;
   corr.clear();
   corr_feature.clear();
-  if (track_templates(frame, features, *start, corr, corr_feature) < config_.pose.min_inliers) return false;
+  // The templates seen in the last solved sets, however many sets were dropped since.
+  if (track_templates(last_good_frame_ + 1, features, *start, corr, corr_feature) < config_.pose.min_inliers)
+    return false;
   estimation::PoseSolverOptions opts = solver_options();
   opts.weighted_huber_px = config_.pose.weighted_huber_px;  // as for tracked templates on full frames
   estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
@@ -1122,7 +1131,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     }
   }
   result.template_only = template_only;
-  if (!template_only) last_detected_frame_ = frame;
+  if (!template_only) skipped_since_detection_ = 0;  // a skipped set detected here counts as detected
   for (const auto& f : features) result.features += static_cast<int>(f.size());
 
   auto t0 = Clock::now();
@@ -1343,7 +1352,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 FrameResult Tracker::process(int64_t frame, int64_t t_ns, const std::vector<cv::Mat>& images) {
   std::vector<FrameFeatures> features(rig_.cameras.size());
   const auto t0 = Clock::now();
-  detect_cameras(images, features, detection_due(frame));
+  detect_cameras(images, features, detection_due());
   const double detect_ms = ms_since(t0);
   FrameResult r = track(frame, t_ns, features);
   r.times.detect_ms += detect_ms;  // plus a skipped set's late detection

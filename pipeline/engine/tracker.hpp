@@ -82,10 +82,11 @@ class Tracker {
   // image (dropped frame) gives no features. keypoints = false (a frame set that
   // detection_due() skips) keeps only the image, for template tracking.
   void detect(int camera, const cv::Mat& image, FrameFeatures& out, bool keypoints = true);
-  // Whether frame set `frame` should be detected (detector.interval): every Nth one, and any
-  // after a frame that was not tracked well. Thread-safe; a frame set detected without keypoints
-  // that then cannot be tracked by its templates is detected by estimate_pose() itself.
-  bool detection_due(int64_t frame) const;
+  // Whether the next frame set should be detected (detector.interval): every Nth one, and every
+  // one until the last few were tracked well. Call it once per frame set, in order, from one
+  // thread (the detect stage); thread-safe against the pose stage. A set detected without
+  // keypoints that then cannot be tracked by its templates is detected by estimate_pose() itself.
+  bool detection_due();
   // Stage 2: features of all cameras -> pose, and the map update, in one call.
   FrameResult track(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features);
 
@@ -227,7 +228,7 @@ class Tracker {
   std::vector<History> history_;  // last good poses, newest last (at most 2)
   std::deque<int> recent_inliers_;  // of the last solved frames, for the support-collapse gate
   int64_t last_good_frame_ = -1;
-  std::atomic<int64_t> last_detected_frame_{-1};  // detection_due()
+  std::atomic<int> skipped_since_detection_{0};  // detection_due()
   std::atomic<bool> detection_needed_{true};
   // Frame sets tracked ok in a row (pose stage). Skipping detection waits for this many after a
   // lost or suspect one: the map near a new view is young then, its landmarks added at poses

@@ -52,7 +52,7 @@ TEST(DetectionInterval, WithoutTemplateTrackingEverySetIsDetected) {
   EngineConfig config = every_fourth();
   config.pose.template_tracking = false;
   Tracker tracker(stereo_rig(), config);
-  for (int64_t frame = 0; frame < 10; ++frame) EXPECT_TRUE(tracker.detection_due(frame));
+  for (int set = 0; set < 10; ++set) EXPECT_TRUE(tracker.detection_due());
   FrameFeatures f;
   tracker.detect(0, textured_image(tracker.rig().cameras[0], 2), f, /*keypoints=*/false);
   EXPECT_FALSE(f.skipped);
@@ -62,9 +62,9 @@ TEST(DetectionInterval, WithoutTemplateTrackingEverySetIsDetected) {
 TEST(DetectionInterval, EverySetIsDetectedUntilTrackingIsSteady) {
   Tracker interval_one(stereo_rig(), EngineConfig{});
   Tracker tracker(stereo_rig(), every_fourth());
-  for (int64_t frame = 0; frame < 10; ++frame) {
-    EXPECT_TRUE(interval_one.detection_due(frame));
-    EXPECT_TRUE(tracker.detection_due(frame)) << "nothing tracked yet";
+  for (int set = 0; set < 10; ++set) {
+    EXPECT_TRUE(interval_one.detection_due());
+    EXPECT_TRUE(tracker.detection_due()) << "nothing tracked yet";
   }
 }
 
