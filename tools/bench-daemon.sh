@@ -1,11 +1,17 @@
 #!/usr/bin/env bash
 # Benchmarks headtrackd on a rendered replay: tracked-frame rate, latency from mid-exposure to
 # the published pose (p50/p99) and peak RSS, median over REPEATS runs.
-#   tools/bench-daemon.sh RIG MOTION FRAMES SPEED [REPEATS]
+#   tools/bench-daemon.sh RIG MOTION FRAMES SPEED [REPEATS] [-- headtrackd options...]
 #   SPEED 1 = real-time pace (latest frame wins), 0 = maximum pace (every frame set tracked)
+#   e.g. tools/bench-daemon.sh mri2 clinical 120 1 3 -- --set detector.interval=4
 set -euo pipefail
 cd "$(dirname "$0")/.."
 RIG=${1:-mri2} MOTION=${2:-clinical} FRAMES=${3:-120} SPEED=${4:-1} REPEATS=${5:-3}
+EXTRA=()
+while [ $# -gt 0 ]; do
+  if [ "$1" = -- ]; then shift; EXTRA=("$@"); break; fi
+  shift
+done
 BIN=${BUILD_DIR:-build}/bin
 DATA=data-cache/bench-$RIG-$MOTION-$FRAMES
 [ -f "$DATA/head_groundtruth/data.csv" ] || "$BIN/headtrack-sim" --rig "$RIG" --motion "$MOTION" --frames "$FRAMES" --seed 1 --out "$DATA" >/dev/null
@@ -17,7 +23,7 @@ for i in $(seq "$REPEATS"); do
   /usr/bin/time -f "%M" -o "$STATE/rss" "$BIN/headtrackd" \
     --set replay.dataset="$DATA" --set replay.speed="$SPEED" --set pipeline.latest_frame_wins=$latest \
     --set udp.destinations='["127.0.0.1:9"]' --set shm.name=/headtrack-bench-$$ \
-    --set daemon.state_dir="$STATE" --set daemon.control_socket="$STATE/c.sock" 2> "$STATE/log"
+    --set daemon.state_dir="$STATE" --set daemon.control_socket="$STATE/c.sock" "${EXTRA[@]}" 2> "$STATE/log"
   line=$(grep "tracked-frame rate" "$STATE/log")
   stop=$(grep "stopped after" "$STATE/log")
   rates+=("$(sed -E 's/.*tracked-frame rate ([0-9.]+).*/\1/' <<<"$line")")

@@ -268,8 +268,8 @@ namespace {
 // What a template alignment cannot see: perspective change within the template over a few
 // degrees, calibration error. Caps an aligned observation's weight at 100x a detector position's.
 constexpr double kTemplateSigmaFloorPx = 0.05;
-// Template tracking continues tracks seen within this many frames.
-constexpr int64_t kTemplateTrackGapFrames = 2;
+// Template tracking continues tracks seen in the last this many frame sets decided.
+constexpr size_t kTemplateTrackGapSets = 2;
 }  // namespace
 
 void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
@@ -316,7 +316,8 @@ void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const L
   }
 }
 
-int Tracker::track_templates(int64_t frame, const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFeatures>& features,
+                             const Eigen::Isometry3d& M,
                              std::vector<estimation::Correspondence>& corr,
                              std::vector<std::array<int, 2>>& corr_feature) const {
   if (!config_.pose.patch_refinement || !config_.pose.template_tracking) return 0;
@@ -341,7 +342,7 @@ int Tracker::track_templates(int64_t frame, const std::vector<FrameFeatures>& fe
       const Landmark& l = db_[li];
       if (!l.alive || observed[li * n_cam + c]) continue;
       const Landmark::Template* t = l.template_for(static_cast<int>(c));
-      if (!t || t->last_frame < frame - kTemplateTrackGapFrames || t->q_M.angularDistance(q) > max_angle) continue;
+      if (!t || t->last_frame < seen_since_frame || t->q_M.angularDistance(q) > max_angle) continue;
       const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
       if (p.z() <= 1e-6) continue;
       // Where the keypoint the template was cut around should be now (ideal px), in the image.
@@ -424,9 +425,10 @@ namespace {
 // of the recent frames; with fewer, templates were lost (fast motion, a turn beyond
 // pose.patch_max_rotation_deg, occlusion) and the frame is detected after all.
 constexpr double kTemplateOnlyMinSupport = 0.6;
-// ... and only this soon after the last solved set: the daemon drops the sets that queue up
-// behind a detected one (pipeline.latest_frame_wins), ~12 at 60 Hz behind a 190 ms detection.
-constexpr int64_t kTemplateOnlyMaxGapNs = 250'000'000;
+// ... and only this soon after the last solved set, for the constant-velocity prediction to
+// hold. The daemon drops the sets that queue up behind a slow one (pipeline.latest_frame_wins):
+// ~15 at 60 Hz behind a 250 ms detection on 2 cores; the support gate judges the rest.
+constexpr int64_t kTemplateOnlyMaxGapNs = 1'000'000'000;
 }  // namespace
 
 bool Tracker::track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
@@ -442,8 +444,7 @@ bool Tracker::track_by_templates(int64_t frame, int64_t t_ns, const std::vector<
   if (!start) return false;
   corr.clear();
   corr_feature.clear();
-  // The templates seen in the last solved sets, however many sets were dropped since.
-  if (track_templates(last_good_frame_ + 1, features, *start, corr, corr_feature) < config_.pose.min_inliers)
+  if (track_templates(template_seen_since_, features, *start, corr, corr_feature) < config_.pose.min_inliers)
     return false;
   estimation::PoseSolverOptions opts = solver_options();
   opts.weighted_huber_px = config_.pose.weighted_huber_px;  // as for tracked templates on full frames
@@ -1061,15 +1062,21 @@ void Tracker::match_views(const std::vector<FrameFeatures>& features, std::vecto
 int Tracker::apply_map_update(MapUpdateJob& job) {
   if (!job.pending) return 0;
   job.pending = false;
-  std::lock_guard lock(db_mutex_);
-  if (job.reference_id != reference_id_.load() || reset_requested_.load()) return 0;
-  if (job.db_generation != db_.generation()) {
-    std::vector<int> indices;
-    db_.remap(job.corr_ids, indices);
-    for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
+  int added = 0;
+  {
+    std::lock_guard lock(db_mutex_);
+    last_applied_job_frame_ = std::max(last_applied_job_frame_, job.frame);
+    if (job.reference_id == reference_id_.load() && !reset_requested_.load()) {
+      if (job.db_generation != db_.generation()) {
+        std::vector<int> indices;
+        db_.remap(job.corr_ids, indices);
+        for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
+      }
+      added = update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature, job.inliers);
+    }
   }
-  return update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature,
-                    job.inliers);
+  map_applied_.notify_all();
+  return added;
 }
 
 size_t Tracker::database_size() const {
@@ -1093,6 +1100,13 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.record.status = PoseStatus::lost;
   result.features = 0;
   std::unique_lock lock(db_mutex_);
+  // The map of every earlier frame set first. The daemon applies map updates on a thread of
+  // their own; waiting for the last set's (its new landmarks, moved positions, averaged
+  // templates) makes the staged pipeline track exactly as the offline one, whose figures are the
+  // ones measured. Each map update one set late instead (mri2 bare clinical, 160 frames, seeds
+  // 1 / 2 / 3): 0.241 / 0.292 / 0.156 mm against 0.120 / 0.215 / 0.197 mm in order. An update
+  // takes well under 1 ms; one that never comes (a dropped job) holds a set up kMapUpdateWait.
+  map_applied_.wait_for(lock, kMapUpdateWait, [&] { return last_applied_job_frame_ >= last_job_frame_; });
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
     static_scene_.clear();
@@ -1109,6 +1123,17 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       tracker.detection_needed_ = steady < kSteadyFramesBeforeSkipping;
     }
   } next_detection{*this, result};
+  // Templates seen in the last few frame sets decided here are continued. Counted in sets, not
+  // frame numbers: the daemon drops the sets that queue up behind a slow one, which jumps the
+  // frame numbers. And while a map update is still on its way (kMapUpdateWait passed), the
+  // templates of the last update applied are fresh too.
+  template_seen_since_ = decided_frames_.empty() ? frame - static_cast<int64_t>(kTemplateTrackGapSets)
+                                                : decided_frames_.front();
+  if (last_applied_job_frame_ < last_job_frame_)
+    template_seen_since_ = std::min(template_seen_since_, last_applied_job_frame_);
+  decided_frames_.push_back(frame);
+  if (decided_frames_.size() > kTemplateTrackGapSets) decided_frames_.pop_front();
+  ++decided_sets_;
 
   std::vector<estimation::Correspondence> corr;
   std::vector<std::array<int, 2>> corr_feature;
@@ -1144,6 +1169,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       last_M_ = Eigen::Isometry3d::Identity();
       history_ = {{t_ns, last_M_}};
       last_good_frame_ = frame;
+      last_good_set_ = decided_sets_;
       update_facial_masks(last_M_);
     }
     result.database_size = static_cast<int>(db_.alive_count());
@@ -1153,7 +1179,10 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // Frame <-> database matching, guided by the predicted pose.
   t0 = Clock::now();
   const auto opts = solver_options();
-  const int gap = last_good_frame_ >= 0 ? static_cast<int>(frame - last_good_frame_) : 1 << 30;
+  // Frame sets since the last good one (1 = it was the previous set decided), for the prediction
+  // and the jump gate. In sets, not frame numbers: the daemon drops sets behind a slow one, and
+  // a prediction across them is as good as across one (the velocity spans as long).
+  const int gap = last_good_frame_ >= 0 ? static_cast<int>(decided_sets_ - last_good_set_) : 1 << 30;
   std::optional<Eigen::Isometry3d> start;
   if (gap <= 5 && !template_only) start = predict(t_ns);
   bool solved = template_only;
@@ -1219,7 +1248,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
       estimation::PoseSolution sol3;
-      if (track_templates(frame, features, sol.M, corr3, corr_feature3) > 0) {
+      if (track_templates(template_seen_since_, features, sol.M, corr3, corr_feature3) > 0) {
         // Tracked templates are weighted as precise, and some are not (relief, the coil rim):
         // optionally Huber on the weighted residual in this solve (pose.weighted_huber_px, off).
         estimation::PoseSolverOptions opts3 = opts;
@@ -1315,6 +1344,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   last_M_ = sol.M;
   last_good_frame_ = frame;
+  last_good_set_ = decided_sets_;
   history_.push_back({t_ns, sol.M});
   if (history_.size() > 2) history_.erase(history_.begin());
 
@@ -1331,6 +1361,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // Ids as well as indices: the map update of an earlier frame may compact the database
     // before this job runs.
     job.db_generation = db_.generation();
+    last_job_frame_ = frame;
     job.corr_ids.resize(corr.size());
     for (size_t k = 0; k < corr.size(); ++k) job.corr_ids[k] = db_[size_t(corr[k].landmark_id)].id;
   }

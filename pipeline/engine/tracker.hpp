@@ -6,6 +6,8 @@
 #include <Eigen/Geometry>
 #include <array>
 #include <atomic>
+#include <chrono>
+#include <condition_variable>
 #include <cstdint>
 #include <deque>
 #include <limits>
@@ -95,7 +97,9 @@ class Tracker {
   // fills `job` when the frame should update the map; may move `features`/`tracks` into it) ->
   // apply_map_update() on another thread. The database is guarded by one mutex: estimate_pose()
   // holds it while it reads, apply_map_update() while it writes, so the pose always sees the map
-  // between two whole updates. Each stage function must be called from one thread at a time.
+  // between two whole updates; and estimate_pose() waits (a little) for the update of the last
+  // set that made one, so the staged pipeline tracks as the offline one does. Each stage
+  // function must be called from one thread at a time.
   void match_views(const std::vector<FrameFeatures>& features, std::vector<Track>& tracks,
                    FrameResult& result) const;
   void estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
@@ -193,8 +197,11 @@ class Tracker {
                           const std::vector<std::array<int, 2>>& corr_feature) const;
   // Template tracking: landmarks with a usable template that no keypoint matched in a camera are
   // found by aligning the template around their projection under M (no re-detection needed).
-  // Appends them to corr with feature index -1; returns how many.
-  int track_templates(int64_t frame, const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+  // Only templates with an inlier observation at or after seen_since_frame (a track continues,
+  // a landmark out of sight is not looked for). Appends them to corr with feature index -1;
+  // returns how many.
+  int track_templates(int64_t seen_since_frame, const std::vector<FrameFeatures>& features,
+                      const Eigen::Isometry3d& M,
                       std::vector<estimation::Correspondence>& corr,
                       std::vector<std::array<int, 2>>& corr_feature) const;
   // Averages the patch at aligned_px (where the template aligned in this frame) into the
@@ -228,6 +235,14 @@ class Tracker {
   std::vector<History> history_;  // last good poses, newest last (at most 2)
   std::deque<int> recent_inliers_;  // of the last solved frames, for the support-collapse gate
   int64_t last_good_frame_ = -1;
+  int64_t decided_sets_ = 0;    // estimate_pose() calls, this one included
+  int64_t last_good_set_ = -1;  // decided_sets_ at the last good frame set
+  std::deque<int64_t> decided_frames_;  // the last frame sets estimate_pose() decided, newest last
+  int64_t template_seen_since_ = -1;     // track_templates() of the set being decided
+  int64_t last_job_frame_ = -1;          // of the last map update job made (estimate_pose)
+  int64_t last_applied_job_frame_ = -1;  // ... and applied (apply_map_update); both under db_mutex_
+  std::condition_variable map_applied_;  // apply_map_update() -> estimate_pose()
+  static constexpr std::chrono::milliseconds kMapUpdateWait{20};
   std::atomic<int> skipped_since_detection_{0};  // detection_due()
   std::atomic<bool> detection_needed_{true};
   // Frame sets tracked ok in a row (pose stage). Skipping detection waits for this many after a

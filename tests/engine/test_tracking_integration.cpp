@@ -4,10 +4,12 @@
 
 #include <cstdio>
 #include <cstdlib>
+#include <future>
 #include <optional>
 
 #include "tests/common/test_data.hpp"
 #include "io/dataset.hpp"
+#include "pipeline/core/pose_flags.hpp"
 #include "tools/eval/inputs.hpp"
 #include "tools/eval/metrics.hpp"
 #include "tools/process/offline_runner.hpp"
@@ -142,6 +144,80 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsFallBackToDetection) {
                                        {every_fourth, EngineConfig{}});
   EXPECT_EQ(o[0].tracked, 1.0);
   EXPECT_LT(o[0].rmse_mm, 1.5 * o[1].rmse_mm);
+}
+
+// The daemon on a machine slower than the cameras: it tracks the latest frame set and drops the
+// ones that queued up behind it (pipeline.latest_frame_wins), and applies each map update on a
+// thread of its own. Emulated here on every 8th frame set of 60 Hz (~130 ms apart, as behind a
+// 2-core mri2 detection). The prediction, the jump gate and template tracking count frame sets
+// decided, not frame numbers: when they counted frame numbers, every such set was relocalised
+// without a prediction and never updated the map (headtrackd, 600 frames of mri2 clinical at
+// 60 Hz in real time: 0.84 mm, now 0.25 mm).
+std::vector<PoseRecord> track_at_daemon_pace(const Dataset& dataset, const EngineConfig& config, int every,
+                                             size_t& database_size, int& template_only) {
+  Tracker tracker(dataset.rig(), config);
+  auto face = face_landmarks_for(dataset, config);
+  EXPECT_TRUE(face.ok());
+  if (face) tracker.set_face_landmarks(std::move(*face));
+  std::vector<PoseRecord> poses;
+  MapUpdateJob job;
+  std::future<int> map_update;  // the previous set's, on the map thread
+  template_only = 0;
+  for (size_t i = 0; i < dataset.frame_sets.size(); i += size_t(every)) {
+    const FrameSet& fs = dataset.frame_sets[i];
+    const bool keypoints = tracker.detection_due();
+    std::vector<FrameFeatures> features(dataset.cams.size());
+    for (size_t c = 0; c < dataset.cams.size(); ++c) {
+      const auto& cam = dataset.cams[c];
+      auto img = load_image(cam.images[size_t(fs.image[c])].path, cam.model.width, cam.model.height);
+      EXPECT_TRUE(img.ok());
+      if (img) tracker.detect(int(c), *img, features[c], keypoints);
+    }
+    FrameResult result;
+    std::vector<Track> tracks;
+    tracker.match_views(features, tracks, result);
+    if (map_update.valid()) map_update.get();  // before `job` is refilled
+    tracker.estimate_pose(int64_t(i), fs.t_ns, features, tracks, result, job);
+    map_update = std::async(std::launch::async, [&] { return tracker.apply_map_update(job); });
+    poses.push_back(result.record);
+    template_only += result.template_only ? 1 : 0;
+  }
+  if (map_update.valid()) map_update.get();
+  database_size = tracker.database_size();
+  return poses;
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadAtDaemonPaceWithDroppedSetsKeepsPredicting) {
+  const auto dir = test::temp_dir("track-daemon-pace");
+  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) +
+                          "/bin/headtrack-sim --rig mri2 --motion clinical --frames 160 --seed 2 --out " +
+                          (dir / "data").string() + " > " + (dir / "sim.log").string() + " 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  auto dataset = load_dataset(dir / "data");
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  EngineConfig every_fourth;
+  every_fourth.detector.interval = 4;
+  for (const EngineConfig& config : {EngineConfig{}, every_fourth}) {
+    size_t database_size = 0;
+    int template_only = 0;
+    const auto poses = track_at_daemon_pace(*dataset, config, 8, database_size, template_only);
+    ASSERT_EQ(poses.size(), 20u);
+    for (size_t k = 1; k < poses.size(); ++k) {
+      EXPECT_EQ(poses[k].status, PoseStatus::ok) << "set " << k;
+      EXPECT_EQ(poses[k].flags & (kFlagRelocalized | kFlagNoPrediction), 0u) << "set " << k << " flags "
+                                                                            << poses[k].flags;
+    }
+    auto report = eval::evaluate_dataset(*dataset, poses);
+    ASSERT_TRUE(report.ok() && report->rmse_global_mm);
+    std::printf("daemon pace, detector.interval %d: %.3f mm, %d template-only, database %zu\n",
+                config.detector.interval, *report->rmse_global_mm, template_only, database_size);
+    EXPECT_LT(*report->rmse_global_mm, 0.75);  // 0.561 / 0.575 mm (fewer sets to refine the map)
+    EXPECT_GT(database_size, 120u) << "the map grows from the first set's landmarks";
+    if (config.detector.interval > 1) {
+      EXPECT_GE(template_only, 6);
+    }
+  }
+  std::filesystem::remove_all(dir);
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
