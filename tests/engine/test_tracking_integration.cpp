@@ -120,7 +120,7 @@ TEST(TrackingIntegration, Mri2BareForeheadClinicalTracksBetweenDetectionsByTempl
   // detector.interval 4: keypoints on every 4th frame set once tracking is steady (8 ok sets),
   // the others tracked by their templates alone around the predicted pose. Measured over these
   // 40 frames: 0.226 mm with 24 of 40 sets template-only, 0.261 mm detecting every set; over
-  // seeds 41-45 (60 frames) medians 0.236 / 0.207 mm, means 0.212 / 0.240 mm, at 16.7 / 5.3
+  // seeds 41-45 (60 frames) medians 0.229 / 0.207 mm, means 0.228 / 0.240 mm, at 16.5 / 6.1
   // frame sets/s (tools/bench-accuracy.sh).
   EngineConfig every_fourth;
   every_fourth.detector.interval = 4;
