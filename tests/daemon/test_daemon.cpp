@@ -141,9 +141,10 @@ void expect_max_pace_replay_publishes_every_pose(const std::vector<std::string>&
   auto report = eval::evaluate_dataset(*dataset, records);
   ASSERT_TRUE(report.ok()) << report.error().message;
   ASSERT_TRUE(report->rmse_global_mm.has_value());
-  // Offline the same sequence tracks at 0.39 mm; the daemon's map update lags one frame.
+  // Offline the same sequence tracks at 0.056 mm (0.053 with detector.interval 4), and so does
+  // the daemon: its pose stage waits for the last set's map update, as the offline runner does.
   EXPECT_GE(report->tracked_fraction, 0.95);
-  EXPECT_LT(*report->rmse_global_mm, 1.0);
+  EXPECT_LT(*report->rmse_global_mm, 0.15);
   bool started = false;
   for (const auto& e : events) started |= e.type == EventType::daemon_started;
   EXPECT_TRUE(started);
@@ -157,6 +158,45 @@ TEST(Daemon, MaxPaceReplayWithDetectionOnEveryFourthFrameSet) {
   // detector.interval: the detect stage skips keypoints on most sets, the pose stage tracks
   // them by their templates (and detects a set itself when that is weak).
   expect_max_pace_replay_publishes_every_pose(set("detector.interval=4"));
+}
+
+// At camera pace on a machine slower than the cameras (2 cores: ~0.2 s per mri2 set at 60 Hz),
+// the daemon tracks the latest frame set and drops the ones behind it. Each tracked set is still
+// predicted from the last ones and updates the map: when the tracker counted its gaps in frame
+// numbers, every set after the first was relocalised without a prediction and the map never
+// grew (600 frames: 37 poses, 0.84 mm; now ~6 poses/s at ~0.35 mm, tools/bench-daemon.sh).
+TEST(Daemon, CameraPaceReplayPredictsAcrossDroppedFrameSets) {
+  const auto data = test::temp_dir("daemon-camera-pace") / "data";
+  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) +
+                          "/bin/headtrack-sim --rig mri2 --motion clinical --frames 150 --seed 2 --out " +
+                          data.string() + " > /dev/null 2>&1";
+  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  UdpReceiver rx;
+  DaemonRun run(concat({set("replay.dataset=" + data.string()), set("replay.speed=1"),
+                        set("pipeline.latest_frame_wins=true"),
+                        set("udp.destinations=[\"" + rx.destination() + "\"]")}));
+  DaemonProcess d(run.args, {}, run.dir / "log");
+  std::vector<PublishedPose> poses;
+  std::optional<int> rc;
+  const auto end = std::chrono::steady_clock::now() + 60s;
+  while (!rc && std::chrono::steady_clock::now() < end) {
+    while (auto dg = rx.receive(20ms))
+      if (auto p = udp::decode_pose(*dg); p && p->frame_set >= 0) poses.push_back(*p);
+    rc = d.wait(1ms);
+  }
+  while (auto dg = rx.receive(50ms))
+    if (auto p = udp::decode_pose(*dg); p && p->frame_set >= 0) poses.push_back(*p);
+  ASSERT_TRUE(rc.has_value()) << d.log();
+  EXPECT_EQ(*rc, 0) << d.log();
+  ASSERT_GE(poses.size(), 4u) << d.log();
+  for (size_t i = 1; i < poses.size(); ++i) {
+    EXPECT_GT(poses[i].frame_set, poses[i - 1].frame_set);
+    EXPECT_EQ(poses[i].status, PoseStatus::ok) << "frame set " << poses[i].frame_set;
+    EXPECT_EQ(poses[i].flags & (kFlagRelocalized | kFlagNoPrediction), 0u)
+        << "frame set " << poses[i].frame_set << " (after " << poses[i - 1].frame_set << "): flags "
+        << poses[i].flags;
+  }
+  std::filesystem::remove_all(data.parent_path());
 }
 
 TEST(Daemon, NotifySequenceReadyBeforeWatchdogStatusAndCleanStop) {
