@@ -192,8 +192,9 @@ bool Tracker::detection_due() {
     return true;
   // Counted in sets decided, not frame numbers: the daemon drops sets that queue up behind a
   // detected one, and counting those would detect every set that follows one.
-  const bool due = detection_needed_.load() || skipped_since_detection_.load() + 1 >= config_.detector.interval;
-  skipped_since_detection_ = due ? 0 : skipped_since_detection_.load() + 1;
+  const int skipped = skipped_since_detection_.load() + 1;  // if this one is skipped too
+  const bool due = detection_needed_.load() || skipped >= config_.detector.interval;
+  skipped_since_detection_ = due ? 0 : skipped;
   return due;
 }
 
@@ -404,7 +405,7 @@ void Tracker::reset_tracking() {
 void Tracker::reset_tracking_locked() {
   history_.clear();
   recent_inliers_.clear();
-  last_good_frame_ = -1;
+  last_good_set_ = -1;
   nonrigid_regions_.clear();
 }
 
@@ -431,20 +432,19 @@ constexpr double kTemplateOnlyMinSupport = 0.6;
 constexpr int64_t kTemplateOnlyMaxGapNs = 1'000'000'000;
 }  // namespace
 
-bool Tracker::track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
+bool Tracker::track_by_templates(int64_t seen_since_frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
                                  std::vector<estimation::Correspondence>& corr,
                                  std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol) {
   // Only on a steady track: the last set solved recently, a velocity known, no region out of the
   // solve for non-rigid motion (that needs the keypoint matches' rematching).
-  if (db_.alive_count() == 0 || last_good_frame_ < 0 || frame <= last_good_frame_ || history_.size() < 2 ||
-      t_ns - history_.back().t_ns > kTemplateOnlyMaxGapNs || !nonrigid_regions_.empty() ||
-      recent_inliers_.size() < 3)
+  if (db_.alive_count() == 0 || history_.size() < 2 || t_ns - history_.back().t_ns > kTemplateOnlyMaxGapNs ||
+      !nonrigid_regions_.empty() || recent_inliers_.size() < 3)
     return false;
   const auto start = predict(t_ns);
   if (!start) return false;
   corr.clear();
   corr_feature.clear();
-  if (track_templates(template_seen_since_, features, *start, corr, corr_feature) < config_.pose.min_inliers)
+  if (track_templates(seen_since_frame, features, *start, corr, corr_feature) < config_.pose.min_inliers)
     return false;
   estimation::PoseSolverOptions opts = solver_options();
   opts.weighted_huber_px = config_.pose.weighted_huber_px;  // as for tracked templates on full frames
@@ -1127,10 +1127,9 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // frame numbers: the daemon drops the sets that queue up behind a slow one, which jumps the
   // frame numbers. And while a map update is still on its way (kMapUpdateWait passed), the
   // templates of the last update applied are fresh too.
-  template_seen_since_ = decided_frames_.empty() ? frame - static_cast<int64_t>(kTemplateTrackGapSets)
-                                                : decided_frames_.front();
-  if (last_applied_job_frame_ < last_job_frame_)
-    template_seen_since_ = std::min(template_seen_since_, last_applied_job_frame_);
+  int64_t seen_since = decided_frames_.empty() ? frame - static_cast<int64_t>(kTemplateTrackGapSets)
+                                              : decided_frames_.front();
+  if (last_applied_job_frame_ < last_job_frame_) seen_since = std::min(seen_since, last_applied_job_frame_);
   decided_frames_.push_back(frame);
   if (decided_frames_.size() > kTemplateTrackGapSets) decided_frames_.pop_front();
   ++decided_sets_;
@@ -1144,7 +1143,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   if (!features.empty() && std::all_of(features.begin(), features.end(),
                                        [](const FrameFeatures& f) { return f.skipped; })) {
     const auto t_templates = Clock::now();
-    template_only = track_by_templates(frame, t_ns, features, corr, corr_feature, sol);
+    template_only = track_by_templates(seen_since, t_ns, features, corr, corr_feature, sol);
     result.times.pose_ms += ms_since(t_templates);
     if (!template_only) {
       corr.clear();
@@ -1168,7 +1167,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       ++reference_id_;
       last_M_ = Eigen::Isometry3d::Identity();
       history_ = {{t_ns, last_M_}};
-      last_good_frame_ = frame;
       last_good_set_ = decided_sets_;
       update_facial_masks(last_M_);
     }
@@ -1182,7 +1180,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // Frame sets since the last good one (1 = it was the previous set decided), for the prediction
   // and the jump gate. In sets, not frame numbers: the daemon drops sets behind a slow one, and
   // a prediction across them is as good as across one (the velocity spans as long).
-  const int gap = last_good_frame_ >= 0 ? static_cast<int>(decided_sets_ - last_good_set_) : 1 << 30;
+  const int gap = last_good_set_ >= 0 ? static_cast<int>(decided_sets_ - last_good_set_) : 1 << 30;
   std::optional<Eigen::Isometry3d> start;
   if (gap <= 5 && !template_only) start = predict(t_ns);
   bool solved = template_only;
@@ -1248,7 +1246,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
       estimation::PoseSolution sol3;
-      if (track_templates(template_seen_since_, features, sol.M, corr3, corr_feature3) > 0) {
+      if (track_templates(seen_since, features, sol.M, corr3, corr_feature3) > 0) {
         // Tracked templates are weighted as precise, and some are not (relief, the coil rim):
         // optionally Huber on the weighted residual in this solve (pose.weighted_huber_px, off).
         estimation::PoseSolverOptions opts3 = opts;
@@ -1305,7 +1303,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // too: a few blurred matches in a fast turn can agree on a wrong pose (14 inliers, 26 mm off).
   const bool broad_relocalisation =
       (flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
-  if (last_good_frame_ >= 0 && gap <= 5 && !broad_relocalisation) {
+  if (gap <= 5 && !broad_relocalisation) {  // gap > 5 when there is no good frame yet
     const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
     const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
@@ -1343,7 +1341,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.covariance = sol.covariance;
 
   last_M_ = sol.M;
-  last_good_frame_ = frame;
   last_good_set_ = decided_sets_;
   history_.push_back({t_ns, sol.M});
   if (history_.size() > 2) history_.erase(history_.begin());

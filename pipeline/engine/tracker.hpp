@@ -136,9 +136,9 @@ class Tracker {
   };
   std::optional<Eigen::Isometry3d> predict(int64_t t_ns) const;
   // A frame set without keypoints (detector.interval): its pose from template tracking alone
-  // around the prediction. False when there is no velocity yet or the solve is weak (the caller
-  // then detects).
-  bool track_by_templates(int64_t frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
+  // around the prediction, of the templates seen since seen_since_frame (track_templates). False
+  // when there is no velocity yet or the solve is weak (the caller then detects).
+  bool track_by_templates(int64_t seen_since_frame, int64_t t_ns, const std::vector<FrameFeatures>& features,
                           std::vector<estimation::Correspondence>& corr,
                           std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol);
   // detect() for every camera, in parallel (EngineConfig::threads) when keypoints are wanted.
@@ -234,11 +234,9 @@ class Tracker {
   std::atomic<uint32_t> reference_id_{0};
   std::vector<History> history_;  // last good poses, newest last (at most 2)
   std::deque<int> recent_inliers_;  // of the last solved frames, for the support-collapse gate
-  int64_t last_good_frame_ = -1;
   int64_t decided_sets_ = 0;    // estimate_pose() calls, this one included
-  int64_t last_good_set_ = -1;  // decided_sets_ at the last good frame set
+  int64_t last_good_set_ = -1;  // decided_sets_ at the last good frame set; -1 = none since a reset
   std::deque<int64_t> decided_frames_;  // the last frame sets estimate_pose() decided, newest last
-  int64_t template_seen_since_ = -1;     // track_templates() of the set being decided
   int64_t last_job_frame_ = -1;          // of the last map update job made (estimate_pose)
   int64_t last_applied_job_frame_ = -1;  // ... and applied (apply_map_update); both under db_mutex_
   std::condition_variable map_applied_;  // apply_map_update() -> estimate_pose()

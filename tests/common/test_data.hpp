@@ -1,4 +1,5 @@
-// Locating third-party data for tests: HEADTRACK_SHARED_DATA overrides the configured default.
+// Data for tests: third-party data (HEADTRACK_SHARED_DATA overrides the configured default),
+// temporary folders and sequences rendered by headtrack-sim.
 #pragma once
 
 #include <gtest/gtest.h>
@@ -28,6 +29,17 @@ inline std::filesystem::path temp_dir(const std::string& name) {
   std::filesystem::remove_all(dir);
   std::filesystem::create_directories(dir);
   return dir;
+}
+
+// Renders a sequence with headtrack-sim into temp_dir(name)/data, its output in
+// temp_dir(name)/sim.log, and returns the data folder. A failed render is a test failure that
+// names the command; the caller's load_dataset() then fails too.
+inline std::filesystem::path render_sim(const std::string& name, const std::string& sim_args) {
+  const auto dir = temp_dir(name);
+  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) + "/bin/headtrack-sim " + sim_args + " --out " +
+                          (dir / "data").string() + " > " + (dir / "sim.log").string() + " 2>&1";
+  if (std::system(cmd.c_str()) != 0) ADD_FAILURE() << "render failed: " << cmd;
+  return dir / "data";
 }
 
 }  // namespace headtrack::test

@@ -32,11 +32,7 @@ const std::filesystem::path& phantom() {
   static std::filesystem::path dir;
   static std::once_flag once;
   std::call_once(once, [] {
-    dir = test::temp_dir("daemon-phantom") / "data";
-    const std::string cmd = std::string(HEADTRACK_BINARY_DIR) +
-                            "/bin/headtrack-sim --rig mri2 --motion robot-steps-z --frames 24 --seed 5"
-                            " --skin-detail 0.6 --out " + dir.string() + " > /dev/null 2>&1";
-    EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
+    dir = test::render_sim("daemon-phantom", "--rig mri2 --motion robot-steps-z --frames 24 --seed 5 --skin-detail 0.6");
   });
   return dir;
 }
@@ -89,6 +85,29 @@ bool wait_for_socket(const std::string& path, std::chrono::milliseconds timeout)
   return false;
 }
 
+// What a replay run sent over UDP until the daemon exited or `limit` passed.
+struct ReplayOutput {
+  std::vector<PublishedPose> poses;  // heartbeats (frame_set < 0) included
+  std::vector<TrackerEvent> events;
+  std::optional<int> rc;  // exit status; none when it did not exit in time
+};
+
+ReplayOutput receive_until_exit(DaemonProcess& d, UdpReceiver& rx, std::chrono::seconds limit) {
+  ReplayOutput out;
+  const auto take = [&](const std::vector<uint8_t>& dg) {
+    if (auto p = udp::decode_pose(dg)) out.poses.push_back(*p);
+    else if (auto e = udp::decode_event(dg)) out.events.push_back(*e);
+    else ADD_FAILURE() << "undecodable datagram: " << p.error().message;
+  };
+  const auto end = std::chrono::steady_clock::now() + limit;
+  while (!out.rc && std::chrono::steady_clock::now() < end) {
+    while (auto dg = rx.receive(20ms)) take(*dg);
+    out.rc = d.wait(1ms);
+  }
+  while (auto dg = rx.receive(50ms)) take(*dg);  // what was still on its way
+  return out;
+}
+
 // Replays the phantom as fast as the daemon goes and checks that every frame set became one
 // accurate pose, in sequence, and that the daemon exits at the end.
 void expect_max_pace_replay_publishes_every_pose(const std::vector<std::string>& extra) {
@@ -98,20 +117,7 @@ void expect_max_pace_replay_publishes_every_pose(const std::vector<std::string>&
   DaemonRun run(concat({set("replay.speed=0"), set("pipeline.latest_frame_wins=false"),
                   set("udp.destinations=[\"" + rx.destination() + "\"]"), extra}));
   DaemonProcess d(run.args, {}, run.dir / "log");
-  std::vector<PublishedPose> poses;
-  std::vector<TrackerEvent> events;
-  std::optional<int> rc;
-  const auto end = std::chrono::steady_clock::now() + 120s;
-  while (!rc && std::chrono::steady_clock::now() < end) {
-    while (auto dg = rx.receive(20ms)) {
-      if (auto p = udp::decode_pose(*dg)) poses.push_back(*p);
-      else if (auto e = udp::decode_event(*dg)) events.push_back(*e);
-      else ADD_FAILURE() << "undecodable datagram: " << p.error().message;
-    }
-    rc = d.wait(1ms);
-  }
-  while (auto dg = rx.receive(50ms))
-    if (auto p = udp::decode_pose(*dg)) poses.push_back(*p);
+  const auto [poses, events, rc] = receive_until_exit(d, rx, 120s);
   ASSERT_TRUE(rc.has_value()) << d.log();
   EXPECT_EQ(*rc, 0) << d.log();
 
@@ -166,28 +172,19 @@ TEST(Daemon, MaxPaceReplayWithDetectionOnEveryFourthFrameSet) {
 // numbers, every set after the first was relocalised without a prediction and the map never
 // grew (600 frames: 37 poses, 0.84 mm; now ~6 poses/s at ~0.35 mm, tools/bench-daemon.sh).
 TEST(Daemon, CameraPaceReplayPredictsAcrossDroppedFrameSets) {
-  const auto data = test::temp_dir("daemon-camera-pace") / "data";
-  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) +
-                          "/bin/headtrack-sim --rig mri2 --motion clinical --frames 150 --seed 2 --out " +
-                          data.string() + " > /dev/null 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
+  const auto data = test::render_sim("daemon-camera-pace", "--rig mri2 --motion clinical --frames 150 --seed 2");
+  ASSERT_FALSE(HasFailure());
   UdpReceiver rx;
   DaemonRun run(concat({set("replay.dataset=" + data.string()), set("replay.speed=1"),
                         set("pipeline.latest_frame_wins=true"),
                         set("udp.destinations=[\"" + rx.destination() + "\"]")}));
   DaemonProcess d(run.args, {}, run.dir / "log");
-  std::vector<PublishedPose> poses;
-  std::optional<int> rc;
-  const auto end = std::chrono::steady_clock::now() + 60s;
-  while (!rc && std::chrono::steady_clock::now() < end) {
-    while (auto dg = rx.receive(20ms))
-      if (auto p = udp::decode_pose(*dg); p && p->frame_set >= 0) poses.push_back(*p);
-    rc = d.wait(1ms);
-  }
-  while (auto dg = rx.receive(50ms))
-    if (auto p = udp::decode_pose(*dg); p && p->frame_set >= 0) poses.push_back(*p);
-  ASSERT_TRUE(rc.has_value()) << d.log();
-  EXPECT_EQ(*rc, 0) << d.log();
+  const ReplayOutput out = receive_until_exit(d, rx, 60s);
+  ASSERT_TRUE(out.rc.has_value()) << d.log();
+  EXPECT_EQ(*out.rc, 0) << d.log();
+  std::vector<PublishedPose> poses;  // of frame sets (no heartbeats)
+  std::copy_if(out.poses.begin(), out.poses.end(), std::back_inserter(poses),
+               [](const PublishedPose& p) { return p.frame_set >= 0; });
   ASSERT_GE(poses.size(), 4u) << d.log();
   for (size_t i = 1; i < poses.size(); ++i) {
     EXPECT_GT(poses[i].frame_set, poses[i - 1].frame_set);

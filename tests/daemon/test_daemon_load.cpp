@@ -73,12 +73,9 @@ struct IgtlClient {
 };
 
 TEST(DaemonLoad, EightReceiversPerOutputAtFullRateLoseNothing) {
-  const auto dir = test::temp_dir("daemon-load");
-  const auto data = dir / "data";
-  const std::string sim = std::string(HEADTRACK_BINARY_DIR) +
-                          "/bin/headtrack-sim --rig mri2 --motion robot-steps-z --frames 40 --seed 5"
-                          " --skin-detail 0.6 --out " + data.string() + " > /dev/null 2>&1";
-  ASSERT_EQ(std::system(sim.c_str()), 0);
+  const auto data = test::render_sim("daemon-load", "--rig mri2 --motion robot-steps-z --frames 40 --seed 5 --skin-detail 0.6");
+  const auto dir = data.parent_path();
+  ASSERT_FALSE(HasFailure());
   auto dataset = load_dataset(data);
   ASSERT_TRUE(dataset.ok());
   const size_t sets = dataset->frame_sets.size();

@@ -27,11 +27,8 @@ struct Outcome {
 std::vector<Outcome> render_and_track_with(const std::string& name, const std::string& sim_args,
                                            const std::vector<EngineConfig>& configs) {
   std::vector<Outcome> out(configs.size());
-  const auto dir = test::temp_dir("track-" + name);
-  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) + "/bin/headtrack-sim " + sim_args +
-                          " --out " + (dir / "data").string() + " > " + (dir / "sim.log").string() + " 2>&1";
-  EXPECT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  auto dataset = load_dataset(dir / "data");
+  const auto data = test::render_sim("track-" + name, sim_args);
+  auto dataset = load_dataset(data);
   EXPECT_TRUE(dataset.ok()) << (dataset ? "" : dataset.error().message);
   if (!dataset) return out;
   for (size_t k = 0; k < configs.size(); ++k) {
@@ -49,7 +46,7 @@ std::vector<Outcome> render_and_track_with(const std::string& name, const std::s
     out[k] = {*report->rmse_global_mm, report->tracked_fraction,
               double(summary->template_only) / double(std::max<size_t>(1, summary->frames))};
   }
-  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(data.parent_path());
   return out;
 }
 
@@ -152,7 +149,7 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsFallBackToDetection) {
 // 2-core mri2 detection). The prediction, the jump gate and template tracking count frame sets
 // decided, not frame numbers: when they counted frame numbers, every such set was relocalised
 // without a prediction and never updated the map (headtrackd, 600 frames of mri2 clinical at
-// 60 Hz in real time: 0.84 mm, now 0.25 mm).
+// 60 Hz in real time: 0.84 mm, now 0.35 mm, median of 5 runs).
 std::vector<PoseRecord> track_at_daemon_pace(const Dataset& dataset, const EngineConfig& config, int every,
                                              size_t& database_size, int& template_only) {
   Tracker tracker(dataset.rig(), config);
@@ -188,12 +185,8 @@ std::vector<PoseRecord> track_at_daemon_pace(const Dataset& dataset, const Engin
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadAtDaemonPaceWithDroppedSetsKeepsPredicting) {
-  const auto dir = test::temp_dir("track-daemon-pace");
-  const std::string cmd = std::string(HEADTRACK_BINARY_DIR) +
-                          "/bin/headtrack-sim --rig mri2 --motion clinical --frames 160 --seed 2 --out " +
-                          (dir / "data").string() + " > " + (dir / "sim.log").string() + " 2>&1";
-  ASSERT_EQ(std::system(cmd.c_str()), 0) << cmd;
-  auto dataset = load_dataset(dir / "data");
+  const auto data = test::render_sim("track-daemon-pace", "--rig mri2 --motion clinical --frames 160 --seed 2");
+  auto dataset = load_dataset(data);
   ASSERT_TRUE(dataset.ok()) << dataset.error().message;
   EngineConfig every_fourth;
   every_fourth.detector.interval = 4;
@@ -217,7 +210,7 @@ TEST(TrackingIntegration, Mri2BareForeheadAtDaemonPaceWithDroppedSetsKeepsPredic
       EXPECT_GE(template_only, 6);
     }
   }
-  std::filesystem::remove_all(dir);
+  std::filesystem::remove_all(data.parent_path());
 }
 
 TEST(TrackingIntegration, EurocRealStereoBeatsTheIdentityPose) {
