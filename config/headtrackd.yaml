@@ -124,6 +124,12 @@ pose:
   patch_max_sigma_px: 0.3
   # a template is used up to this head rotation since it was taken [deg] range [0, 180]
   patch_max_rotation_deg: 5
+  # warp each template to the current view (the landmark's tangent plane, fitted to its map neighbours, under the head motion since the template) before aligning it, so templates stay usable beyond patch_max_rotation_deg
+  patch_warp: true
+  # a warped template is used up to this head rotation since it was taken [deg] range [0, 90]
+  patch_warp_max_rotation_deg: 20
+  # the landmarks within this distance give a landmark's surface normal for the warp [m] range [0.001, 0.1]
+  patch_warp_normal_radius_m: 0.012
   # also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)
   template_tracking: true
   # templates are tracked only in frames with fewer keypoint matches than this range [0, 1000000]

@@ -65,6 +65,9 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_min_zncc", &pose.patch_min_zncc, -1, 1, "", "template alignments with a lower correlation keep the detected position");
   s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
   s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");
+  s.add("pose.patch_warp", &pose.patch_warp, "warp each template to the current view (the landmark's tangent plane, fitted to its map neighbours, under the head motion since the template) before aligning it, so templates stay usable beyond patch_max_rotation_deg");
+  s.add("pose.patch_warp_max_rotation_deg", &pose.patch_warp_max_rotation_deg, 0, 90, "deg", "a warped template is used up to this head rotation since it was taken");
+  s.add("pose.patch_warp_normal_radius_m", &pose.patch_warp_normal_radius_m, 0.001, 0.1, "m", "the landmarks within this distance give a landmark's surface normal for the warp");
   s.add("pose.template_tracking", &pose.template_tracking, "also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)");
   s.add("pose.template_tracking_below", &pose.template_tracking_below, 0, 1000000, "", "templates are tracked only in frames with fewer keypoint matches than this");
   s.add("pose.template_tracking_min_zncc", &pose.template_tracking_min_zncc, -1, 1, "", "a tracked template is accepted above this correlation");

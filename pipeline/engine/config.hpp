@@ -119,6 +119,15 @@ struct PoseConfig {
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation
   double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
   double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions
+  // Warped templates (Tracker::template_warp): the template is resampled through the affine map
+  // its landmark's tangent plane (normal fitted to the map's landmarks within
+  // patch_warp_normal_radius_m) undergoes from the template's view to this one, so the
+  // translation-only alignment stays unbiased as the head turns, up to
+  // patch_warp_max_rotation_deg. Beyond patch_max_rotation_deg without a warp the detector's
+  // positions are used, ~0.9 px RMS on the turning pet4 face against ~0.3 px at the template.
+  bool patch_warp = true;
+  double patch_warp_max_rotation_deg = 20;
+  double patch_warp_normal_radius_m = 0.012;
   // Template tracking (Tracker::track_templates): in frames with fewer keypoint matches than
   // template_tracking_below, landmarks no keypoint matched in a camera are looked for by aligning
   // their template around the solved pose's projection, accepted above the correlation

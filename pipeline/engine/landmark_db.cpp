@@ -124,8 +124,9 @@ void LandmarkDatabase::knn2(const cv::Mat& queries, std::vector<std::array<Neigh
 
 namespace {
 constexpr char kMagic[8] = {'H', 'T', 'L', 'M', 'D', 'B', '\0', '\0'};
-// 1: landmarks and descriptors; 2: and each landmark's image templates.
-constexpr uint32_t kVersion = 2;
+// 1: landmarks and descriptors; 2: and each landmark's image templates; 3: and the head
+// translation each template was taken at.
+constexpr uint32_t kVersion = 3;
 constexpr size_t kMaxTemplatePixels = 41 * 41;  // patch_radius_px <= 20
 
 template <typename T>
@@ -161,7 +162,8 @@ Result<void> LandmarkDatabase::save(const std::filesystem::path& file) const {
     for (size_t t = 0; t < l.templates.size() && t < 255; ++t) {
       const auto& tp = l.templates[t];
       put(out, static_cast<int32_t>(tp.camera));
-      for (double q : {tp.q_M.w(), tp.q_M.x(), tp.q_M.y(), tp.q_M.z(), tp.offset_px.x(), tp.offset_px.y()})
+      for (double q : {tp.q_M.w(), tp.q_M.x(), tp.q_M.y(), tp.q_M.z(), tp.offset_px.x(), tp.offset_px.y(),
+                       tp.t_M.x(), tp.t_M.y(), tp.t_M.z()})
         put(out, q);
       put(out, static_cast<uint32_t>(tp.pixels.size()));
       std::vector<uint8_t> bytes(tp.pixels.size());
@@ -223,20 +225,21 @@ Result<LandmarkDatabase> LandmarkDatabase::load(const std::filesystem::path& fil
     for (int t = 0; t < n_templates; ++t) {
       Landmark::Template tp;
       int32_t camera = -1;
-      double q[6];
+      double q[9] = {0, 0, 0, 0, 0, 0, 0, 0, 0};
       uint32_t n_pixels = 0;
       bool tok = get(in, camera);
-      for (double& x : q) tok = tok && get(in, x);
+      for (int k = 0; k < (version >= 3 ? 9 : 6); ++k) tok = tok && get(in, q[k]);
       tok = tok && get(in, n_pixels);
       if (!tok) return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));
       const Eigen::Quaterniond qm(q[0], q[1], q[2], q[3]);
       if (camera < 0 || camera > 255 || n_pixels == 0 || n_pixels > kMaxTemplatePixels ||
-          !qm.coeffs().allFinite() || std::abs(qm.norm() - 1) > 1e-6 || !std::isfinite(q[4]) ||
-          !std::isfinite(q[5]))
+          !qm.coeffs().allFinite() || std::abs(qm.norm() - 1) > 1e-6 ||
+          !std::all_of(q + 4, q + 9, [](double x) { return std::isfinite(x) && std::abs(x) < 1e3; }))
         return make_error(file.string() + ": corrupt template of landmark " + std::to_string(i));
       tp.camera = camera;
       tp.q_M = qm;
       tp.offset_px = Eigen::Vector2d(q[4], q[5]);
+      tp.t_M = Eigen::Vector3d(q[6], q[7], q[8]);
       std::vector<uint8_t> bytes(n_pixels);
       if (!in.read(reinterpret_cast<char*>(bytes.data()), n_pixels))
         return make_error(file.string() + ": truncated templates of landmark " + std::to_string(i));

@@ -38,6 +38,7 @@ struct Landmark {
   struct Template {
     int camera = -1;
     Eigen::Quaterniond q_M = Eigen::Quaterniond::Identity();  // head rotation when taken
+    Eigen::Vector3d t_M = Eigen::Vector3d::Zero();  // and translation (m; zero from a version-2 file)
     // Grey levels, (2r+1)^2: the patch it was cut from, then the running mean of the patches
     // it aligned to while the head stayed near q_M (Tracker::average_template), so its own
     // sensor noise, which biases every alignment to it alike, averages out. Saved rounded.
@@ -57,6 +58,11 @@ struct Landmark {
     Eigen::Vector2d offset_px = Eigen::Vector2d::Zero();
   };
   std::vector<Template> templates;
+  // Unit surface normal in the reference frame, fitted to the map's landmarks around it
+  // (Tracker::update_normals), for warping its templates to the current view; normal_support
+  // landmarks carried the fit, 0 = none yet. Not saved: refitted from a loaded map.
+  Eigen::Vector3d normal_ref = Eigen::Vector3d::Zero();
+  int normal_support = 0;
   const Template* template_for(int camera) const {
     for (const auto& t : templates)
       if (t.camera == camera) return &t;

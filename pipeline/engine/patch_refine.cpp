@@ -3,6 +3,7 @@
 // zero mean and unit variance so exposure changes between frames do not bias it.
 #include "pipeline/engine/patch_refine.hpp"
 
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 
@@ -26,6 +27,35 @@ void extract_patches(const cv::Mat& gray, const std::vector<cv::Point2f>& points
     }
     cv::getRectSubPix(src, cv::Size(P, P), p, dst, CV_8U);
   }
+}
+
+void extract_warped_patch(const cv::Mat& gray, const Eigen::Vector2d& centre, const Eigen::Matrix2d& A,
+                          const PatchGeometry& g, uint8_t* out) {
+  const int P = g.patch_size();
+  const double c = 0.5 * (P - 1);
+  // The patch's corners bound where it samples; one pixel more for the bilinear neighbours.
+  double reach_x = 0, reach_y = 0;
+  for (const double sx : {-c, c})
+    for (const double sy : {-c, c}) {
+      const Eigen::Vector2d v = A * Eigen::Vector2d(sx, sy);
+      reach_x = std::max(reach_x, std::abs(v.x()));
+      reach_y = std::max(reach_y, std::abs(v.y()));
+    }
+  if (centre.x() - reach_x < 1 || centre.y() - reach_y < 1 || centre.x() + reach_x > gray.cols - 2 ||
+      centre.y() + reach_y > gray.rows - 2 || !A.allFinite()) {
+    std::fill(out, out + P * P, uint8_t{0});
+    return;
+  }
+  for (int y = 0; y < P; ++y)
+    for (int x = 0; x < P; ++x) {
+      const Eigen::Vector2d p = centre + A * Eigen::Vector2d(x - c, y - c);
+      const int x0 = static_cast<int>(std::floor(p.x())), y0 = static_cast<int>(std::floor(p.y()));
+      const double fx = p.x() - x0, fy = p.y() - y0;
+      const uint8_t* r0 = gray.ptr<uint8_t>(y0) + x0;
+      const uint8_t* r1 = gray.ptr<uint8_t>(y0 + 1) + x0;
+      const double v = (1 - fy) * ((1 - fx) * r0[0] + fx * r0[1]) + fy * ((1 - fx) * r1[0] + fx * r1[1]);
+      out[y * P + x] = static_cast<uint8_t>(std::clamp(std::lround(v), 0L, 255L));
+    }
 }
 
 std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& g) {

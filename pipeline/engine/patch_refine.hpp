@@ -29,6 +29,14 @@ struct PatchGeometry {
 void extract_patches(const cv::Mat& gray, const std::vector<cv::Point2f>& points,
                      const PatchGeometry& geometry, cv::Mat& out);
 
+// One patch sampled through an affine warp: out[(y, x)] = gray(centre + A * (x - c, y - c)) with
+// c the patch centre, bilinear, rounded to 8 bit. A maps template pixels to image pixels (the
+// template's view of the surface to this frame's, Tracker::template_warp), so aligning the
+// template inside it by a translation d places the point at centre + A * d. All zero near the
+// border, as extract_patches.
+void extract_warped_patch(const cv::Mat& gray, const Eigen::Vector2d& centre, const Eigen::Matrix2d& A,
+                          const PatchGeometry& geometry, uint8_t* out);
+
 // The centre template (template_size^2 bytes) of a patch row.
 std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& geometry);
 

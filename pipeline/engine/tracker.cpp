@@ -28,6 +28,19 @@ using Clock = std::chrono::steady_clock;
 constexpr int kTemplateResidualFrames = 30;
 constexpr int kTemplateResidualMinFrames = 3;
 
+// Warped templates (Tracker::template_warp): only where the template saw its surface no more
+// obliquely than ~75 deg; normals fitted to at least kNormalMinSupport landmarks (itself
+// included), and refitted as the map grows until kNormalStableSupport carry them.
+constexpr double kWarpMinCosine = 0.26;
+constexpr int kNormalMinSupport = 6;
+constexpr int kNormalStableSupport = 12;
+
+// Ideal (undistorted pinhole) pixel -> distorted image pixel.
+Eigen::Vector2d ideal_to_pixel(const CameraModel& cam, const Eigen::Vector2d& ideal) {
+  const Eigen::Vector2d xd = cam.distort(Eigen::Vector2d((ideal.x() - cam.cu) / cam.fu, (ideal.y() - cam.cv) / cam.fv));
+  return {cam.fu * xd.x() + cam.cu, cam.fv * xd.y() + cam.cv};
+}
+
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -231,6 +244,7 @@ void Tracker::add_template(Landmark& l, int camera, const FrameFeatures& f, int 
   Landmark::Template t;
   t.camera = camera;
   t.q_M = Eigen::Quaterniond(M.linear()).normalized();
+  t.t_M = M.translation();
   t.pixels = template_of(f.patches.ptr(feature), patch_geometry_);
   // The landmark was triangulated from noisy detections of all its views, so it projects a
   // little off this view's keypoint (up to the triangulation limit). Aligned observations are
@@ -278,34 +292,94 @@ void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
                                  std::vector<estimation::Correspondence>& corr,
                                  const std::vector<std::array<int, 2>>& corr_feature) const {
   if (!config_.pose.patch_refinement) return;
-  const Eigen::Quaterniond q(M.linear());
-  const double max_angle = config_.pose.patch_max_rotation_deg * M_PI / 180.0;
+  std::vector<uint8_t> warped(size_t(patch_geometry_.patch_size()) * size_t(patch_geometry_.patch_size()));
   for (size_t k = 0; k < corr.size(); ++k) {
     const auto [c, fi] = corr_feature[k];
     const FrameFeatures& f = features[size_t(c)];
-    const Landmark::Template* t = db_[size_t(corr[k].landmark_id)].template_for(c);
+    const Landmark& l = db_[size_t(corr[k].landmark_id)];
+    const Landmark::Template* t = l.template_for(c);
     if (!t || fi < 0 || f.patches.rows <= fi) continue;
-    // Beyond a few degrees the template's perspective no longer matches: translation-only
-    // alignment would be biased, the detector is not.
-    if (t->q_M.angularDistance(q) > max_angle) continue;
-    const PatchAlignment a = align_template(t->pixels.data(), f.patches.ptr(fi), patch_geometry_,
+    const auto& kp = f.keypoints[size_t(fi)].pt;
+    const Eigen::Vector2d start(kp.x, kp.y);
+    const auto A = usable_warp(l, *t, c, f, M);
+    if (!A) continue;
+    const uint8_t* patch = f.patches.ptr(fi);
+    if (!A->isIdentity()) {
+      extract_warped_patch(f.image, start, *A, patch_geometry_, warped.data());
+      patch = warped.data();
+    }
+    const PatchAlignment a = align_template(t->pixels.data(), patch, patch_geometry_,
                                             config_.pose.patch_min_zncc, config_.pose.patch_max_sigma_px);
     if (!a.ok) continue;
-    const auto& kp = f.keypoints[size_t(fi)].pt;
-    place_aligned(c, Eigen::Vector2d(kp.x, kp.y), *t, a, corr[k]);
+    place_aligned(c, start, *t, a, corr[k], *A);
   }
 }
 
-void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
-                            const PatchAlignment& a, estimation::Correspondence& c) const {
+std::optional<Eigen::Matrix2d> Tracker::usable_warp(const Landmark& l, const Landmark::Template& t, int camera,
+                                                    const FrameFeatures& f, const Eigen::Isometry3d& M) const {
+  const double angle = t.q_M.angularDistance(Eigen::Quaterniond(M.linear())) * 180.0 / M_PI;
+  if (config_.pose.patch_warp && warp_this_set_ && !f.image.empty() && patch_geometry_.blur_sigma == 0 &&
+      angle <= config_.pose.patch_warp_max_rotation_deg)
+    if (auto A = template_warp(l, t, camera, M)) return A;
+  // Unwarped, beyond a few degrees the template's perspective no longer matches: translation-only
+  // alignment would be biased, the detector is not.
+  if (angle > config_.pose.patch_max_rotation_deg) return std::nullopt;
+  return Eigen::Matrix2d::Identity();
+}
+
+std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const Landmark::Template& t, int camera,
+                                                      const Eigen::Isometry3d& M) const {
+  if (l.normal_support == 0) return std::nullopt;
   const auto& cam = rig_.cameras[size_t(camera)];
-  c.aligned_px = start_px + a.offset;
-  c.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(c.aligned_px)) + t.offset_px;
+  const auto& pc = cameras_[size_t(camera)];
+  Eigen::Isometry3d M0 = Eigen::Isometry3d::Identity();
+  M0.linear() = t.q_M.toRotationMatrix();
+  M0.translation() = t.t_M;
+  // The landmark's tangent plane where the template was taken (rig frame), facing the camera.
+  const Eigen::Vector3d X0 = M0 * l.X_ref, C = pc.center_rig;
+  Eigen::Vector3d n0 = M0.linear() * l.normal_ref;
+  const Eigen::Vector3d to_cam = (C - X0).normalized();
+  if (n0.dot(to_cam) < 0) n0 = -n0;
+  if (n0.dot(to_cam) < kWarpMinCosine) return std::nullopt;  // seen edge-on then
+  const Eigen::Vector3d p0 = pc.to_cam(X0);
+  if (p0.z() <= 1e-6) return std::nullopt;
+  // The template's centre: its keypoint, the landmark's projection less the template offset.
+  const Eigen::Vector2d centre0 = ideal_to_pixel(cam, pc.project(p0) - t.offset_px);
+  const Eigen::Isometry3d motion = M * M0.inverse();  // template time -> now, rig frame
+  std::optional<Eigen::Vector2d> now[3];
+  constexpr double h = 2.0;  // px: finite-difference step on the template's grid
+  const Eigen::Vector2d step[3] = {{0, 0}, {h, 0}, {0, h}};
+  for (int k = 0; k < 3; ++k) {
+    const Eigen::Vector2d xn = cam.pixel_to_normalized(centre0 + step[k]);
+    const Eigen::Vector3d dir = cam.T_rig_cam.linear() * Eigen::Vector3d(xn.x(), xn.y(), 1.0);
+    const double denom = n0.dot(dir);
+    if (std::abs(denom) < 1e-9) return std::nullopt;
+    const Eigen::Vector3d X = C + dir * (n0.dot(X0 - C) / denom);
+    now[k] = cam.project_rig(motion * X);
+    if (!now[k]) return std::nullopt;
+  }
+  Eigen::Matrix2d A;
+  A.col(0) = (*now[1] - *now[0]) / h;
+  A.col(1) = (*now[2] - *now[0]) / h;
+  // The surface turned far from the template's view of it (foreshortened, mirrored) or the
+  // normal is off: the detector position is the safer observation.
+  const double det = A.determinant();
+  if (!A.allFinite() || det < 0.5 || det > 2.0) return std::nullopt;
+  return A;
+}
+
+void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
+                            const PatchAlignment& a, estimation::Correspondence& c,
+                            const Eigen::Matrix2d& A) const {
+  const auto& cam = rig_.cameras[size_t(camera)];
+  c.aligned_px = start_px + A * a.offset;
+  c.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(c.aligned_px)) + A * t.offset_px;
   // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
   // a floor for what it cannot see (perspective change within the template, calibration).
   if (config_.pose.weight_observations) {
     const double s_det = config_.pose.detector_sigma_px;
-    double var = a.sigma_px * a.sigma_px + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx;
+    const double sigma = a.sigma_px * (A.isIdentity() ? 1.0 : A.operatorNorm());  // template px -> image px
+    double var = sigma * sigma + kTemplateSigmaFloorPx * kTemplateSigmaFloorPx;
     // Once its alignments have been seen in a few solved frames, a template is weighted no
     // more than their measured scatter allows: a quarter of the mean squared residual (half the
     // per-axis variance: the residual also holds the reference's and the pose's errors). Measured
@@ -325,12 +399,11 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
   const size_t n_cam = features.size();
   std::vector<uint8_t> observed(db_.size() * n_cam, 0);
   for (const auto& c : corr) observed[size_t(c.landmark_id) * n_cam + size_t(c.camera)] = 1;
-  const Eigen::Quaterniond q(M.linear());
-  const double max_angle = config_.pose.patch_max_rotation_deg * M_PI / 180.0;
   const double margin = 0.5 * patch_geometry_.patch_size() + 2.0;
   struct Candidate {
     int landmark;
     const Landmark::Template* t;
+    Eigen::Matrix2d A;  // template -> image warp (identity: unwarped)
   };
   int added = 0;
   for (size_t c = 0; c < n_cam; ++c) {
@@ -343,21 +416,24 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
       const Landmark& l = db_[li];
       if (!l.alive || observed[li * n_cam + c]) continue;
       const Landmark::Template* t = l.template_for(static_cast<int>(c));
-      if (!t || t->last_frame < seen_since_frame || t->q_M.angularDistance(q) > max_angle) continue;
+      if (!t || t->last_frame < seen_since_frame) continue;
+      const auto A = usable_warp(l, *t, static_cast<int>(c), features[c], M);
+      if (!A) continue;
       const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
       if (p.z() <= 1e-6) continue;
-      // Where the keypoint the template was cut around should be now (ideal px), in the image.
-      const Eigen::Vector2d ideal = pc.project(p) - t->offset_px;
-      const Eigen::Vector2d xn((ideal.x() - cam.cu) / cam.fu, (ideal.y() - cam.cv) / cam.fv);
-      const Eigen::Vector2d xd = cam.distort(xn);
-      const Eigen::Vector2d px(cam.fu * xd.x() + cam.cu, cam.fv * xd.y() + cam.cv);
+      // Where the keypoint the template was cut around should be now, in the image.
+      const Eigen::Vector2d px = ideal_to_pixel(cam, pc.project(p) - *A * t->offset_px);
       if (!cam.in_image(px, margin)) continue;
       points.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
-      cands.push_back({static_cast<int>(li), t});
+      cands.push_back({static_cast<int>(li), t, *A});
     }
     if (points.empty()) continue;
     cv::Mat patches;
     extract_patches(features[c].image, points, patch_geometry_, patches);
+    for (size_t k = 0; k < cands.size(); ++k)
+      if (!cands[k].A.isIdentity())
+        extract_warped_patch(features[c].image, Eigen::Vector2d(points[k].x, points[k].y), cands[k].A,
+                             patch_geometry_, patches.ptr(static_cast<int>(k)));
     for (size_t k = 0; k < cands.size(); ++k) {
       const PatchAlignment a = align_template(cands[k].t->pixels.data(), patches.ptr(static_cast<int>(k)),
                                               patch_geometry_, config_.pose.template_tracking_min_zncc,
@@ -367,7 +443,7 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
       cr.camera = static_cast<int>(c);
       cr.landmark_id = cands[k].landmark;
       cr.X_ref_rig = db_[size_t(cands[k].landmark)].X_ref;
-      place_aligned(static_cast<int>(c), Eigen::Vector2d(points[k].x, points[k].y), *cands[k].t, a, cr);
+      place_aligned(static_cast<int>(c), Eigen::Vector2d(points[k].x, points[k].y), *cands[k].t, a, cr, cands[k].A);
       corr.push_back(cr);
       corr_feature.push_back({static_cast<int>(c), -1});
       ++added;
@@ -392,6 +468,8 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& l : db_.landmarks()) sum += l.X_ref;
   if (db_.size() > 0) map_centroid_ref_ = sum / double(db_.size());
+  normals_fitted_for_ = {0, 0};
+  update_normals();
   reset_tracking_locked();
   ++reference_id_;
   return {};
@@ -619,6 +697,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
     sum += t->X_rig;
   }
   map_centroid_ref_ = sum / double(keep.size());
+  update_normals();
   result.new_landmarks = static_cast<int>(keep.size());
   result.record.flags |= kFlagReferenceSet;
   result.record.status = PoseStatus::ok;
@@ -779,7 +858,58 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     for (size_t k = 0; k < excess; ++k) db_.remove(score[k].second);
   }
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
+  update_normals();
   return added;
+}
+
+void Tracker::update_normals() {
+  if (!config_.pose.patch_warp) return;
+  // Only when the map changed since the last fit (a landmark added or gone; its size and the
+  // next id tell), and some normal is still weakly supported.
+  const auto& lms = db_.landmarks();
+  const std::pair<size_t, int64_t> state{db_.alive_count(), lms.empty() ? 0 : lms.back().id};
+  if (state == normals_fitted_for_) return;
+  normals_fitted_for_ = state;
+  if (std::none_of(lms.begin(), lms.end(),
+                   [](const Landmark& l) { return l.alive && l.normal_support < kNormalStableSupport; }))
+    return;
+  const double r = config_.pose.patch_warp_normal_radius_m;
+  const auto cell_of = [&](const Eigen::Vector3d& X) -> Eigen::Vector3i {
+    return (X / r).array().floor().cast<int>();
+  };
+  const auto key_of = [](const Eigen::Vector3i& k) {
+    return (int64_t(k.x() & 0x1fffff)) | (int64_t(k.y() & 0x1fffff) << 21) | (int64_t(k.z() & 0x1fffff) << 42);
+  };
+  std::unordered_map<int64_t, std::vector<int>> grid;
+  for (size_t i = 0; i < lms.size(); ++i)
+    if (lms[i].alive) grid[key_of(cell_of(lms[i].X_ref))].push_back(static_cast<int>(i));
+  std::vector<Eigen::Vector3d> near;
+  for (size_t i = 0; i < db_.size(); ++i) {
+    Landmark& l = db_[i];
+    if (!l.alive || l.normal_support >= kNormalStableSupport) continue;
+    near.clear();
+    const Eigen::Vector3i c = cell_of(l.X_ref);
+    for (int dz = -1; dz <= 1; ++dz)
+      for (int dy = -1; dy <= 1; ++dy)
+        for (int dx = -1; dx <= 1; ++dx) {
+          const auto it = grid.find(key_of(c + Eigen::Vector3i(dx, dy, dz)));
+          if (it == grid.end()) continue;
+          for (const int j : it->second)
+            if ((lms[size_t(j)].X_ref - l.X_ref).squaredNorm() <= r * r) near.push_back(lms[size_t(j)].X_ref);
+        }
+    if (static_cast<int>(near.size()) < kNormalMinSupport || static_cast<int>(near.size()) <= l.normal_support)
+      continue;
+    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+    for (const auto& X : near) mean += X;
+    mean /= double(near.size());
+    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+    for (const auto& X : near) cov += (X - mean) * (X - mean).transpose();
+    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+    // A neighbourhood that is not a surface patch (a line of points, a blob) has no normal.
+    if (eig.eigenvalues()(0) > 0.3 * eig.eigenvalues()(1)) continue;
+    l.normal_ref = eig.eigenvectors().col(0).normalized();
+    l.normal_support = static_cast<int>(near.size());
+  }
 }
 
 void Tracker::remove_as_static(int index, bool wide) {
@@ -926,6 +1056,7 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
     nonrigid_regions_ = std::move(still);
   }
   if (removed.empty()) return 0;
+  warp_this_set_ = false;  // see estimate_pose()
   // Match again around the corrected pose (the tight window around the pulled pose lost rigid
   // matches), without the dropped regions.
   std::vector<estimation::Correspondence> corr2;
@@ -1109,6 +1240,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   map_applied_.wait_for(lock, kMapUpdateWait, [&] { return last_applied_job_frame_ >= last_job_frame_; });
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
+    normals_fitted_for_ = {0, 0};
     static_scene_.clear();
     reset_tracking_locked();
     last_M_ = Eigen::Isometry3d::Identity();
@@ -1137,6 +1269,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   std::vector<estimation::Correspondence> corr;
   std::vector<std::array<int, 2>> corr_feature;
   estimation::PoseSolution sol;
+  // Warped templates only while no region moves against the head: a template on skin that
+  // slides (brow raise) still aligns once warped, precisely, and pulls the pose where unwarped
+  // it would fail or be a detector position of weight 1 (pet4 laser, eyebrow raise during a
+  // 17 deg turn, frames 40-74: 2.1 mm warped against 0.9 mm unwarped).
+  warp_this_set_ = nonrigid_regions_.empty();
   // A frame set that skipped detection (detector.interval) is tracked by its templates, or
   // detected now when that is weak.
   bool template_only = false;

@@ -211,8 +211,22 @@ class Tracker {
                         const Eigen::Isometry3d& M) const;
   // Fills c from a template alignment that started at start_px (distorted px): its aligned
   // position, ideal pixel (with the template's offset) and weight.
+  // A is the template -> image warp the patch was sampled through (identity: none).
   void place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
-                     const PatchAlignment& a, estimation::Correspondence& c) const;
+                     const PatchAlignment& a, estimation::Correspondence& c,
+                     const Eigen::Matrix2d& A = Eigen::Matrix2d::Identity()) const;
+  // The affine map (distorted px, template grid -> this image around the keypoint) of the
+  // landmark's tangent plane from where template t was taken to head motion M; nullopt without a
+  // normal or where the plane is seen too obliquely (pose.patch_warp).
+  std::optional<Eigen::Matrix2d> template_warp(const Landmark& l, const Landmark::Template& t, int camera,
+                                               const Eigen::Isometry3d& M) const;
+  // How template t may be aligned in this frame at motion M: through template_warp, unwarped
+  // (identity) within pose.patch_max_rotation_deg of where it was taken, or not at all.
+  std::optional<Eigen::Matrix2d> usable_warp(const Landmark& l, const Landmark::Template& t, int camera,
+                                             const FrameFeatures& f, const Eigen::Isometry3d& M) const;
+  // Fits the surface normal of landmarks that have none or a weakly supported one to the map's
+  // landmarks around them (pose.patch_warp_normal_radius_m).
+  void update_normals();
   // Keeps the patch of (camera, feature) as the landmark's template for that camera, if it has none.
   void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                     const Eigen::Isometry3d& M) const;
@@ -263,6 +277,9 @@ class Tracker {
   // Regions found moving against the head, and the last frame they still did: they stay out of
   // the solve until they are back in place (reject_deforming_regions).
   std::vector<std::pair<int64_t, int64_t>> nonrigid_regions_;
+  // Whether this frame set may warp templates (pose.patch_warp): not while it looks non-rigid.
+  bool warp_this_set_ = true;
+  std::pair<size_t, int64_t> normals_fitted_for_{0, 0};  // update_normals(): map size, newest id
 };
 
 }  // namespace headtrack

@@ -51,6 +51,7 @@ TEST(LandmarkDatabase, TemplatesAreSavedAndChecked) {
   t.camera = 1;
   t.q_M = Eigen::Quaterniond(Eigen::AngleAxisd(0.1, Eigen::Vector3d::UnitY()));
   t.offset_px = {0.25, -0.5};
+  t.t_M = {0.012, -0.003, 0.025};  // version 3
   t.pixels.resize(15 * 15);
   for (size_t k = 0; k < t.pixels.size(); ++k) t.pixels[k] = uint8_t(k * 7);
   // An averaged template holds fractional grey levels: saved rounded to 8 bits.
@@ -69,6 +70,7 @@ TEST(LandmarkDatabase, TemplatesAreSavedAndChecked) {
   EXPECT_EQ(u.camera, 1);
   EXPECT_LT(u.q_M.angularDistance(t.q_M), 1e-12);
   EXPECT_EQ(u.offset_px, t.offset_px);
+  EXPECT_EQ(u.t_M, t.t_M);
   ASSERT_EQ(u.pixels.size(), t.pixels.size());
   EXPECT_EQ(u.pixels[0], 10.f);
   EXPECT_EQ(u.pixels[1], 255.f);

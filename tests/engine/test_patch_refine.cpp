@@ -3,6 +3,8 @@
 // refuses what it cannot align (flat patches, a different texture, shifts beyond its window).
 #include <gtest/gtest.h>
 
+#include <Eigen/Geometry>
+#include <algorithm>
 #include <cmath>
 #include <opencv2/imgproc.hpp>
 #include <random>
@@ -28,12 +30,20 @@ struct Texture {
     }
   }
   cv::Mat render(double dx, double dy, double contrast_dn, double noise_dn = 0, uint32_t noise_seed = 0) const {
+    return render_warped(Eigen::Matrix2d::Identity(), {64, 64}, {dx, dy}, contrast_dn, noise_dn, noise_seed);
+  }
+  // The texture seen through an affine map about `centre`: pixel centre + d + A v shows what the
+  // unwarped texture has at centre + v (a surface patch turned, foreshortened and moved).
+  cv::Mat render_warped(const Eigen::Matrix2d& A, const Eigen::Vector2d& centre, const Eigen::Vector2d& d,
+                        double contrast_dn, double noise_dn = 0, uint32_t noise_seed = 0) const {
     cv::Mat m(128, 128, CV_32F);
     const double amplitude = contrast_dn * std::sqrt(2.0 / double(kx.size()));
+    const Eigen::Matrix2d A_inv = A.inverse();
     for (int y = 0; y < m.rows; ++y)
       for (int x = 0; x < m.cols; ++x) {
+        const Eigen::Vector2d u = centre + A_inv * (Eigen::Vector2d(x, y) - centre - d);
         double v = 0;
-        for (size_t i = 0; i < kx.size(); ++i) v += std::sin(kx[i] * (x - dx) + ky[i] * (y - dy) + phase[i]);
+        for (size_t i = 0; i < kx.size(); ++i) v += std::sin(kx[i] * u.x() + ky[i] * u.y() + phase[i]);
         m.at<float>(y, x) = static_cast<float>(128 + amplitude * v);
       }
     if (noise_dn > 0) {
@@ -159,6 +169,46 @@ TEST(PatchRefine, AnAveragedTemplateAlignsFaintTextureMorePrecisely) {
               rms_single, n_single, rms_mean, n_mean);
   EXPECT_LT(rms_mean, 0.8 * rms_single);
   EXPECT_GE(n_mean, n_single);
+}
+
+TEST(PatchRefine, AWarpedPatchAlignsATurnedSurfaceWhereTranslationAloneIsBiased) {
+  // The surface point at the template's centre seen after the head turned: rotated 15 deg in the
+  // image and foreshortened to 80 % across, moved by a sub-pixel amount; the detector put it
+  // ~1 px off.
+  const PatchGeometry g;
+  const Texture tex(8);
+  const Eigen::Vector2d centre(64, 64), d(0.37, -0.21);
+  const double th = 15.0 * M_PI / 180.0;
+  const Eigen::Matrix2d A = Eigen::Rotation2Dd(th).toRotationMatrix() * Eigen::Vector2d(1.0, 0.8).asDiagonal();
+  const cv::Mat ref = tex.render(0, 0, 8.0);
+  const cv::Mat turned = tex.render_warped(A, centre, d, 8.0, 1.0, 7);
+  cv::Mat ref_patch;
+  extract_patches(ref, {cv::Point2f(64.f, 64.f)}, g, ref_patch);
+  const auto templ = template_of(ref_patch.ptr(0), g);
+  const Eigen::Vector2d truth = centre + d, start = truth + Eigen::Vector2d(0.8, -0.6);
+  // Sampled through the warp, a translation finds the point to a few hundredths of a pixel.
+  std::vector<uint8_t> warped(size_t(g.patch_size()) * size_t(g.patch_size()));
+  extract_warped_patch(turned, start, A, g, warped.data());
+  const PatchAlignment a = align_template(templ.data(), warped.data(), g, 0.5, 0.3);
+  ASSERT_TRUE(a.ok);
+  EXPECT_LT((start + A * a.offset - truth).norm(), 0.05);
+  EXPECT_GT(a.zncc, 0.95);
+  // The identity warp samples exactly what extract_patches does.
+  cv::Mat plain;
+  extract_patches(turned, {cv::Point2f(70.25f, 60.5f)}, g, plain);
+  extract_warped_patch(turned, {70.25, 60.5}, Eigen::Matrix2d::Identity(), g, warped.data());
+  EXPECT_EQ(cv::norm(plain.row(0), cv::Mat(1, int(warped.size()), CV_8U, warped.data()), cv::NORM_INF), 0.0);
+  // Unwarped, the same template aligns worse (far off, or refused).
+  cv::Mat cur_patch;
+  extract_patches(turned, {cv::Point2f(float(start.x()), float(start.y()))}, g, cur_patch);
+  const PatchAlignment b = align_template(templ.data(), cur_patch.ptr(0), g, 0.5, 0.3);
+  if (b.ok) {
+    EXPECT_GT((start + b.offset - truth).norm(), 0.1);
+    EXPECT_LT(b.zncc, a.zncc);
+  }
+  // Near the border the warped patch is refused like an unwarped one.
+  extract_warped_patch(turned, {5, 64}, A, g, warped.data());
+  EXPECT_EQ(std::count(warped.begin(), warped.end(), uint8_t{0}), long(warped.size()));
 }
 
 TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {

@@ -96,10 +96,22 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsNeedTemplateTracking) {
   // Only about half of the map's faint forehead landmarks are re-detected in a frame, and the
   // forehead's tilt is weakly determined: tracking the others' templates (and averaging the
   // templates' noise away) halves the error of 1-10 deg robot steps. Measured over these 24
-  // frames: 0.40 mm with, 0.96 mm without.
+  // frames: 0.40 mm with, 1.00 mm without.
   EngineConfig without;
   without.pose.template_tracking = false;
   expect_default_beats("mri2-bare-rot", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 11", without, 0.6, 0.7);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsWarpTemplatesToTheTurnedView) {
+  // Beyond pose.patch_max_rotation_deg (5 deg) an unwarped template no longer matches the turned
+  // skin and the observation falls back to the detector's position; warped through its tangent
+  // plane (pose.patch_warp) it stays template-precise up to 20 deg. Measured over these 24
+  // frames (1-10 deg steps): 0.511 mm warped, 0.818 mm unwarped; seeds 41-45 medians 0.301 /
+  // 0.409 mm, means 0.361 / 0.463 mm (tools/bench-accuracy.sh --baseline-set pose.patch_warp=false).
+  EngineConfig unwarped;
+  unwarped.pose.patch_warp = false;
+  expect_default_beats("mri2-bare-rot-warp", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", unwarped,
+                       0.6, 0.8);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
