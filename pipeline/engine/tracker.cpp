@@ -490,7 +490,11 @@ void Tracker::reset_tracking_locked() {
 std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
   if (history_.empty()) return std::nullopt;
   const History& b = history_.back();
-  if (history_.size() < 2) return b.M;
+  // A velocity through a suspect pose is no velocity: after a wrong suspect pose (a fast
+  // leave-pair transit, 10 mm off) the next ok one gave a prediction far away, and a few matches
+  // near it agreed on a pose 9.8 mm off, flagged ok (pet4 laser 300 frames with events, seed 7).
+  // The last pose then, with the wide window of an unknown velocity.
+  if (!velocity_trusted()) return b.M;
   const History& a = history_[history_.size() - 2];
   // Constant velocity on SE(3), measured at the map's centre (estimation::predict caps it).
   estimation::PredictorOptions o;
@@ -515,7 +519,7 @@ bool Tracker::track_by_templates(int64_t seen_since_frame, int64_t t_ns, const s
                                  std::vector<std::array<int, 2>>& corr_feature, estimation::PoseSolution& sol) {
   // Only on a steady track: the last set solved recently, a velocity known, no region out of the
   // solve for non-rigid motion (that needs the keypoint matches' rematching).
-  if (db_.alive_count() == 0 || history_.size() < 2 || t_ns - history_.back().t_ns > kTemplateOnlyMaxGapNs ||
+  if (db_.alive_count() == 0 || !velocity_trusted() || t_ns - history_.back().t_ns > kTemplateOnlyMaxGapNs ||
       !nonrigid_regions_.empty() || recent_inliers_.size() < 3)
     return false;
   const auto start = predict(t_ns);
@@ -1325,7 +1329,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // Solved already, on templates only.
   } else if (start) {
     // A wider window when only one previous pose is known (no velocity yet) or frames were lost.
-    const double radius = config_.database.search_radius_px * (history_.size() < 2 || gap > 1 ? 3 : 1);
+    const double radius = config_.database.search_radius_px * (!velocity_trusted() || gap > 1 ? 3 : 1);
     guided_match(features, *start, radius, corr, corr_feature);
     result.times.db_match_ms = ms_since(t0);
     t0 = Clock::now();
@@ -1479,7 +1483,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   last_M_ = sol.M;
   last_good_set_ = decided_sets_;
-  history_.push_back({t_ns, sol.M});
+  history_.push_back({t_ns, sol.M, !suspect});
   if (history_.size() > 2) history_.erase(history_.begin());
 
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames

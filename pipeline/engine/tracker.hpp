@@ -133,7 +133,10 @@ class Tracker {
   struct History {
     int64_t t_ns = 0;
     Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+    bool ok = true;  // status ok, not suspect: its pose may give the prediction a velocity
   };
+  // Whether the last two poses may give the prediction a velocity (both ok).
+  bool velocity_trusted() const { return history_.size() >= 2 && history_[0].ok && history_[1].ok; }
   std::optional<Eigen::Isometry3d> predict(int64_t t_ns) const;
   // A frame set without keypoints (detector.interval): its pose from template tracking alone
   // around the prediction, of the templates seen since seen_since_frame (track_templates). False
