@@ -51,6 +51,11 @@ Eigen::Vector2d CameraModel::normalized_to_ideal_pixel(const Eigen::Vector2d& xn
   return {fu * xn.x() + cu, fv * xn.y() + cv};
 }
 
+Eigen::Vector2d CameraModel::ideal_pixel_to_pixel(const Eigen::Vector2d& ideal) const {
+  const Eigen::Vector2d xd = distort(Eigen::Vector2d((ideal.x() - cu) / fu, (ideal.y() - cv) / fv));
+  return {fu * xd.x() + cu, fv * xd.y() + cv};
+}
+
 Eigen::Matrix3d CameraModel::K() const {
   Eigen::Matrix3d k;
   k << fu, 0, cu, 0, fv, cv, 0, 0, 1;

@@ -32,6 +32,8 @@ struct CameraModel {
   Eigen::Vector2d pixel_to_normalized(const Eigen::Vector2d& px) const;
   // Undistorted normalised -> pixel without distortion (ideal pinhole).
   Eigen::Vector2d normalized_to_ideal_pixel(const Eigen::Vector2d& xn) const;
+  // Ideal pixel -> distorted pixel (the image position of an ideal-pinhole projection).
+  Eigen::Vector2d ideal_pixel_to_pixel(const Eigen::Vector2d& ideal) const;
 
   bool in_image(const Eigen::Vector2d& px, double margin = 0) const {
     return px.x() >= -0.5 + margin && px.y() >= -0.5 + margin && px.x() < width - 0.5 - margin &&

@@ -35,12 +35,6 @@ constexpr double kWarpMinCosine = 0.26;
 constexpr int kNormalMinSupport = 6;
 constexpr int kNormalStableSupport = 12;
 
-// Ideal (undistorted pinhole) pixel -> distorted image pixel.
-Eigen::Vector2d ideal_to_pixel(const CameraModel& cam, const Eigen::Vector2d& ideal) {
-  const Eigen::Vector2d xd = cam.distort(Eigen::Vector2d((ideal.x() - cam.cu) / cam.fu, (ideal.y() - cam.cv) / cam.fv));
-  return {cam.fu * xd.x() + cam.cu, cam.fv * xd.y() + cam.cv};
-}
-
 double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
@@ -344,9 +338,9 @@ std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const L
   const Eigen::Vector3d p0 = pc.to_cam(X0);
   if (p0.z() <= 1e-6) return std::nullopt;
   // The template's centre: its keypoint, the landmark's projection less the template offset.
-  const Eigen::Vector2d centre0 = ideal_to_pixel(cam, pc.project(p0) - t.offset_px);
+  const Eigen::Vector2d centre0 = cam.ideal_pixel_to_pixel(pc.project(p0) - t.offset_px);
   const Eigen::Isometry3d motion = M * M0.inverse();  // template time -> now, rig frame
-  std::optional<Eigen::Vector2d> now[3];
+  Eigen::Vector2d now[3];
   constexpr double h = 2.0;  // px: finite-difference step on the template's grid
   const Eigen::Vector2d step[3] = {{0, 0}, {h, 0}, {0, h}};
   for (int k = 0; k < 3; ++k) {
@@ -355,12 +349,13 @@ std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const L
     const double denom = n0.dot(dir);
     if (std::abs(denom) < 1e-9) return std::nullopt;
     const Eigen::Vector3d X = C + dir * (n0.dot(X0 - C) / denom);
-    now[k] = cam.project_rig(motion * X);
-    if (!now[k]) return std::nullopt;
+    const Eigen::Vector3d p = pc.to_cam(motion * X);  // the pinhole's precomputed pose, no inverse per point
+    if (p.z() <= 1e-6) return std::nullopt;
+    now[k] = cam.ideal_pixel_to_pixel(pc.project(p));
   }
   Eigen::Matrix2d A;
-  A.col(0) = (*now[1] - *now[0]) / h;
-  A.col(1) = (*now[2] - *now[0]) / h;
+  A.col(0) = (now[1] - now[0]) / h;
+  A.col(1) = (now[2] - now[0]) / h;
   // The surface turned far from the template's view of it (foreshortened, mirrored) or the
   // normal is off: the detector position is the safer observation.
   const double det = A.determinant();
@@ -422,7 +417,7 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
       const Eigen::Vector3d p = pc.to_cam(M * l.X_ref);
       if (p.z() <= 1e-6) continue;
       // Where the keypoint the template was cut around should be now, in the image.
-      const Eigen::Vector2d px = ideal_to_pixel(cam, pc.project(p) - *A * t->offset_px);
+      const Eigen::Vector2d px = cam.ideal_pixel_to_pixel(pc.project(p) - *A * t->offset_px);
       if (!cam.in_image(px, margin)) continue;
       points.emplace_back(static_cast<float>(px.x()), static_cast<float>(px.y()));
       cands.push_back({static_cast<int>(li), t, *A});
