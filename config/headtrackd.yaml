@@ -92,7 +92,7 @@ pose:
   zscore_threshold: 3.5
   # residual limit (late iterations) [px] range [0.1, 50]
   absolute_threshold_px: 2
-  # a pose with fewer inliers than this fraction of the recent median is lost (0 = off) range [0, 1]
+  # a pose with fewer inliers than this fraction of the recent median is suspect and the next set is relocalised; lost when most of those inliers are still where first seen (0 = off) range [0, 1]
   min_support_fraction: 0.25
   # fewest inliers for a tracked pose range [3, 10000]
   min_inliers: 8

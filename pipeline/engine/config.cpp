@@ -48,7 +48,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.absolute_from_iteration", &pose.absolute_from_iteration, 0, 100, "", "first iteration using the absolute threshold");
   s.add("pose.zscore_threshold", &pose.zscore_threshold, 1, 20, "", "modified z-score outlier limit (early iterations)");
   s.add("pose.absolute_threshold_px", &pose.absolute_threshold_px, 0.1, 50, "px", "residual limit (late iterations)");
-  s.add("pose.min_support_fraction", &pose.min_support_fraction, 0, 1, "", "a pose with fewer inliers than this fraction of the recent median is lost (0 = off)");
+  s.add("pose.min_support_fraction", &pose.min_support_fraction, 0, 1, "", "a pose with fewer inliers than this fraction of the recent median is suspect and the next set is relocalised; lost when most of those inliers are still where first seen (0 = off)");
   s.add("pose.min_inliers", &pose.min_inliers, 3, 10000, "", "fewest inliers for a tracked pose");
   s.add("pose.max_rms_px", &pose.max_rms_px, 0.01, 50, "px", "RMS reprojection error above which a pose is suspect");
   s.add("pose.suspect_outlier_fraction", &pose.suspect_outlier_fraction, 0, 1, "", "outlier fraction above which a pose is suspect (non-rigid motion)");

@@ -104,7 +104,7 @@ struct PoseConfig {
   int min_inliers = 8;
   double max_rms_px = 1.0;           // above: suspect
   double suspect_outlier_fraction = 0.4;  // many outliers: non-rigid motion suspected
-  double min_support_fraction = 0.25;     // fewer inliers than this x the recent median: lost
+  double min_support_fraction = 0.25;     // fewer inliers than this x the recent median: suspect (or lost)
   double jump_max_deg = 10;          // ancestor pose-jump gate, per frame
   double jump_max_mm = 20;
   double ransac_threshold_px = 3.0;

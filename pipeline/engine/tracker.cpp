@@ -450,6 +450,10 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
 Result<void> Tracker::load_database(const std::filesystem::path& file) {
   auto db = LandmarkDatabase::load(file);
   if (!db) return db.error();
+  // Descriptors of another length (another detector) cannot be matched against this one's.
+  if (db->dims() != db_.dims())
+    return make_error(file.string() + ": landmark descriptors have " + std::to_string(db->dims()) +
+                      " values, this detector's " + std::to_string(db_.dims()));
   // Templates cut with another patch radius, or for a camera this rig does not have, are
   // dropped: those landmarks take new ones from their first matches, as in a version-1 map.
   const size_t template_pixels = size_t(patch_geometry_.template_size()) * size_t(patch_geometry_.template_size());
@@ -1043,13 +1047,19 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
     M = s.M;
   }
   // Removed regions back in place under the rigid pose return to the solve from the next frame.
+  // Back in place means a small shift: one still moved by more than region_min_shift_mm stays
+  // out even when its few points make the shift insignificant. Letting such a region back in
+  // flipped the solve onto the sliding skin for a frame (pet4 laser, eyebrow raise in a 17 deg
+  // turn, frames 40-75: 1.38 mm with spikes of 2.6-4.7 mm, against 0.88 mm). Keeping also the
+  // regions with too few points to tell (until they expire) gave 0.82 mm, but twice as many
+  // suspect frames after the raise.
   {
     const auto back = region_shifts(corr, true);
     std::vector<std::pair<int64_t, int64_t>> still;
     for (const int64_t key : removed) {
       const auto it = back.find(key);
       const bool in_place = it == back.end() || it->second.mm < 0.5 * pc_cfg.region_min_shift_mm ||
-                            it->second.chi2 < 10;
+                            (it->second.chi2 < 10 && it->second.mm < pc_cfg.region_min_shift_mm);
       if (!in_place) still.push_back({key, frame});
     }
     nonrigid_regions_ = std::move(still);
@@ -1318,7 +1328,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // a prediction across them is as good as across one (the velocity spans as long).
   const int gap = last_good_set_ >= 0 ? static_cast<int>(decided_sets_ - last_good_set_) : 1 << 30;
   std::optional<Eigen::Isometry3d> start;
-  if (gap <= 5 && !template_only) start = predict(t_ns);
+  if (gap <= 5 && !template_only && !relocalise_next_) start = predict(t_ns);  // else relocalised
+  relocalise_next_ = false;
   bool solved = template_only;
   if (template_only) {
     // Solved already, on templates only.
@@ -1417,6 +1428,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // new view (leave-pair: 50 deg turned, one camera left) is small support that moved, and is
   // right. The history takes every solved frame, so a lasting change of view is accepted within
   // ~8 frames in any case.
+  bool weak_support = false;
   {
     std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
     recent_inliers_.push_back(sol.num_inliers);
@@ -1424,13 +1436,21 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     if (recent.size() >= 5) {
       std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
       const int typical = recent[recent.size() / 2];
-      if (typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical &&
-          2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
+      weak_support = typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical;
+      if (weak_support && 2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
         flags |= kFlagInsufficientPoints;
         return;
       }
     }
   }
+  // Weak support that moved with the head (a new view, the transit of a leave-pair) stands, but
+  // is suspect, so it does not seed the map, and the next set is found again against the whole
+  // map instead of tracked on from it: tracked on, a few matches around a slightly wrong pose
+  // agreed on a worse one from set to set, and landmarks added there held it (pet4 laser 300
+  // frames with events, seed 6: 23 inliers of the usual 230, 4 mm off, flagged ok, frames
+  // 232-242; the transit, frames 220-255, 2.30 mm against 0.61 mm).
+  relocalise_next_ = weak_support;
+  if (weak_support) flags |= kFlagInsufficientPoints;
 
   // Pose-jump gate (ancestor: 10 deg / 20 mm per frame), on the displacement of the map's centre
   // so the limit does not depend on where the rig origin is. A relocalised pose is exempt when

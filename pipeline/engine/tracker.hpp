@@ -267,6 +267,9 @@ class Tracker {
   // 12 frames without the wait).
   static constexpr int kSteadyFramesBeforeSkipping = 8;
   int steady_frames_ = 0;
+  // The last pose rested on weak support (a small fraction of the recent frames' inliers): the
+  // next set is found again against the whole map, not tracked on from it (estimate_pose).
+  bool relocalise_next_ = false;
   Eigen::Isometry3d last_M_ = Eigen::Isometry3d::Identity();
   std::optional<Eigen::Vector3d> volume_center_rig_;  // auto volume before the map exists
   double volume_radius_m_ = 0.15;

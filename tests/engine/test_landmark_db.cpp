@@ -6,7 +6,9 @@
 #include <random>
 
 #include "pipeline/engine/landmark_db.hpp"
+#include "pipeline/engine/tracker.hpp"
 #include "tests/common/test_data.hpp"
+#include "tests/common/test_rig.hpp"
 
 namespace headtrack {
 namespace {
@@ -128,6 +130,22 @@ TEST(LandmarkDatabase, CorruptFilesAreErrorsNamingTheFile) {
   std::ofstream(dir / "junk.bin") << "not a database at all";
   EXPECT_FALSE(LandmarkDatabase::load(dir / "junk.bin").ok());
   EXPECT_FALSE(LandmarkDatabase::load(dir / "missing.bin").ok());
+}
+
+// A map of another detector's descriptor length is refused by name, not matched out of bounds.
+TEST(LandmarkDatabase, TrackerRefusesAMapOfAnotherDescriptorLength) {
+  LandmarkDatabase db(64);
+  db.add(Eigen::Vector3d(0, 0, 0.5), cv::Mat::ones(1, 64, CV_32F) / 8, 0);
+  const auto file = test::temp_dir("lmdb-dims") / "db64.bin";
+  ASSERT_TRUE(db.save(file).ok());
+  Rig rig;
+  rig.cameras = {test::yawed_camera("cam0", 10, {-0.025, 0, 0}), test::yawed_camera("cam1", -10, {0.025, 0, 0})};
+  Tracker tracker(rig, EngineConfig{});
+  const auto r = tracker.load_database(file);
+  ASSERT_FALSE(r.ok());
+  EXPECT_NE(r.error().message.find("db64.bin"), std::string::npos);
+  EXPECT_NE(r.error().message.find("64"), std::string::npos);
+  EXPECT_EQ(tracker.database_size(), 0u);
 }
 
 TEST(LandmarkDatabase, NearestNeighboursFindTheOwningLandmarkAtScale) {

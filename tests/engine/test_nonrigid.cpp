@@ -31,10 +31,11 @@ struct Face {
       descriptor.push_back(d / cv::norm(d));
     }
   }
-  std::vector<FrameFeatures> observe(const Eigen::Isometry3d& M, double brow_mm, std::mt19937& rng) const {
-    std::normal_distribution<double> noise(0, 0.1);
+  std::vector<FrameFeatures> observe(const Eigen::Isometry3d& M, double brow_mm, std::mt19937& rng,
+                                     double noise_px = 0.1, size_t visible = 240) const {
+    std::normal_distribution<double> noise(0, noise_px);
     std::vector<FrameFeatures> f(rig.cameras.size());
-    for (size_t i = 0; i < X.size(); ++i) {
+    for (size_t i = 0; i < X.size() && i < visible; ++i) {
       const double dy = X[i].y() - 0.025;
       const Eigen::Vector3d skin = X[i] + Eigen::Vector3d(0, 1e-3 * brow_mm * std::exp(-dy * dy / (2 * 0.015 * 0.015)), 0);
       for (size_t c = 0; c < rig.cameras.size(); ++c) {
@@ -49,7 +50,8 @@ struct Face {
   }
 };
 
-// Slow head motion (0.1 mm and 0.02 deg per frame) and a brow raise to 4 mm from frame 10 to 30.
+// Slow head motion (0.1 mm and 0.02 deg per frame) and a brow raise to 4 mm from frame 10 to 30,
+// held after.
 Eigen::Isometry3d motion(int frame) {
   Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
   M.linear() = Eigen::AngleAxisd(0.02 * frame * M_PI / 180, Eigen::Vector3d(0, 1, 0.2).normalized()).toRotationMatrix();
@@ -58,8 +60,9 @@ Eigen::Isometry3d motion(int frame) {
 }
 double brow(int frame) { return frame < 10 ? 0.0 : 4.0 * std::min(1.0, (frame - 10) / 20.0); }
 
-// Error of the cap's centre per frame (mm); 1e9 for a lost frame.
-std::vector<double> centre_errors(bool region_rejection) {
+// Error of the cap's centre per frame (mm); 1e9 for a lost frame. Keypoints carry noise_px of
+// Gaussian noise per coordinate.
+std::vector<double> centre_errors(bool region_rejection, double noise_px = 0.1, int frames = 36) {
   Face face;
   EngineConfig config;
   config.masks.volume = "none";
@@ -68,8 +71,8 @@ std::vector<double> centre_errors(bool region_rejection) {
   std::mt19937 rng(4);
   std::vector<double> errors;
   const Eigen::Vector3d centre(0, 0, 0.15);
-  for (int frame = 0; frame < 36; ++frame) {
-    auto f = face.observe(motion(frame), brow(frame), rng);
+  for (int frame = 0; frame < frames; ++frame) {
+    auto f = face.observe(motion(frame), brow(frame), rng, noise_px);
     const auto r = tracker.track(frame, 1'000'000'000 + frame * 33'333'333LL, f);
     Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
     M.linear() = r.record.q.toRotationMatrix();
@@ -95,6 +98,62 @@ TEST(NonRigidRegions, PoseStaysWithTheRigidFaceDuringABrowRaise) {
   EXPECT_LT(mean_with, 0.5 * mean_without);  // measured 0.26 against 0.70 mm
   EXPECT_LT(mean_with, 0.35);
   EXPECT_LT(worst_with, 1.0);  // measured 0.77 mm, at the onset before the patch is significant
+}
+
+// The raise held for 30 frames (to frame 59), with 0.3 px of noise: a removed region's shift is
+// less significant from frame to frame. One that still moved by more than
+// pose.region_min_shift_mm must stay out even when its chi^2 is small; let back in, the solve
+// followed the raised brow for some frames (measured: mean 1.21 mm, worst 3.03 mm, against
+// 0.27 / 0.47 mm).
+TEST(NonRigidRegions, ARegionStillShiftedStaysOutWhileTheRaiseIsHeld) {
+  const auto with = centre_errors(true, 0.3, 60);
+  double worst = 0, mean = 0;
+  for (int f = 16; f < 60; ++f) {
+    worst = std::max(worst, with[size_t(f)]);
+    mean += with[size_t(f)] / 44;
+  }
+  std::printf("brow raise held, 0.3 px noise, frames 16-59: mean centre error %.3f mm, worst %.3f mm\n", mean, worst);
+  EXPECT_LT(mean, 0.45);
+  EXPECT_LT(worst, 1.0);
+}
+// Most of the map out of sight at once (the head turned to a new view): the pose on the few left
+// is suspect, does not grow the map, and the next set is relocalised against the whole map
+// rather than tracked on from it (Tracker::estimate_pose, pose.min_support_fraction).
+TEST(WeakSupport, APoseOnAFewOfTheUsualInliersIsSuspectAndTheNextIsRelocalised) {
+  Face face;
+  EngineConfig config;
+  config.masks.volume = "none";
+  Tracker tracker(face.rig, config);
+  std::mt19937 rng(9);
+  std::vector<FrameResult> results;
+  for (int frame = 0; frame < 16; ++frame) {
+    auto f = face.observe(motion(frame), 0, rng, 0.1, frame < 10 ? 240 : 40);
+    results.push_back(tracker.track(frame, 1'000'000'000 + frame * 33'333'333LL, f));
+  }
+  ASSERT_EQ(results[9].record.status, PoseStatus::ok);
+  const int map_before = results[9].database_size;
+  for (int frame = 10; frame < 16; ++frame) {
+    const auto& r = results[size_t(frame)];
+    SCOPED_TRACE(frame);
+    // Still tracked: ~80 of the usual ~480 inliers, and the pose is right.
+    ASSERT_NE(r.record.status, PoseStatus::lost);
+    Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+    M.linear() = r.record.q.toRotationMatrix();
+    M.translation() = r.record.t_mm * 1e-3;
+    const Eigen::Vector3d centre(0, 0, 0.15);
+    EXPECT_LT((M * centre - motion(frame) * centre).norm() * 1e3, 0.3);
+    EXPECT_LE(r.database_size, map_before);
+  }
+  // The recent median follows the new view within ~8 sets; until then each set is weak.
+  for (int frame = 10; frame < 13; ++frame) {
+    const auto& r = results[size_t(frame)];
+    SCOPED_TRACE(frame);
+    EXPECT_EQ(r.record.status, PoseStatus::suspect);
+    EXPECT_TRUE(r.record.flags & kFlagInsufficientPoints);
+    if (frame > 10) {
+      EXPECT_TRUE(r.record.flags & kFlagNoPrediction);
+    }
+  }
 }
 }  // namespace
 }  // namespace headtrack
