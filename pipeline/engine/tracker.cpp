@@ -423,14 +423,26 @@ int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFe
       cands.push_back({static_cast<int>(li), t, *A});
     }
     if (points.empty()) continue;
-    cv::Mat patches;
-    extract_patches(features[c].image, points, patch_geometry_, patches);
+    // Each candidate's patch sampled once: plainly, or through its warp.
+    std::vector<cv::Point2f> plain_points;
     for (size_t k = 0; k < cands.size(); ++k)
-      if (!cands[k].A.isIdentity())
-        extract_warped_patch(features[c].image, Eigen::Vector2d(points[k].x, points[k].y), cands[k].A,
-                             patch_geometry_, patches.ptr(static_cast<int>(k)));
+      if (cands[k].A.isIdentity()) plain_points.push_back(points[k]);
+    const int P = patch_geometry_.patch_size();
+    cv::Mat plain, warped(static_cast<int>(cands.size() - plain_points.size()), P * P, CV_8U);
+    extract_patches(features[c].image, plain_points, patch_geometry_, plain);
+    std::vector<const uint8_t*> patch_of(cands.size());
+    for (int k = 0, p = 0, w = 0; k < static_cast<int>(cands.size()); ++k) {
+      if (cands[size_t(k)].A.isIdentity()) {
+        patch_of[size_t(k)] = plain.ptr(p++);
+        continue;
+      }
+      uint8_t* out = warped.ptr(w++);
+      extract_warped_patch(features[c].image, Eigen::Vector2d(points[size_t(k)].x, points[size_t(k)].y),
+                           cands[size_t(k)].A, patch_geometry_, out);
+      patch_of[size_t(k)] = out;
+    }
     for (size_t k = 0; k < cands.size(); ++k) {
-      const PatchAlignment a = align_template(cands[k].t->pixels.data(), patches.ptr(static_cast<int>(k)),
+      const PatchAlignment a = align_template(cands[k].t->pixels.data(), patch_of[k],
                                               patch_geometry_, config_.pose.template_tracking_min_zncc,
                                               config_.pose.patch_max_sigma_px);
       if (!a.ok) continue;
@@ -484,6 +496,7 @@ void Tracker::reset_tracking_locked() {
   recent_inliers_.clear();
   last_good_set_ = -1;
   nonrigid_regions_.clear();
+  relocalise_next_ = false;  // no last pose to track on from anyway
 }
 
 std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
