@@ -62,7 +62,7 @@ database:
   max_descriptor_distance: 0.45
   # database size limit; the least reliable landmarks are replaced range [100, 10000000]
   max_landmarks: 20000
-  # no new landmarks after this frame (f_c); 0 = never cap [frames] range [0, 100000000]
+  # no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap [frames] range [0, 100000000]
   frame_cap: 0
   # remove landmarks that match more than one image feature
   auto_prune: false

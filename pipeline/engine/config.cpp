@@ -33,7 +33,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("database.search_radius_px", &database.search_radius_px, 1, 500, "px", "guided search radius around predicted projections");
   s.add("database.max_descriptor_distance", &database.max_descriptor_distance, 0.05, 2, "", "largest accepted descriptor distance (unit-norm descriptors)");
   s.add("database.max_landmarks", &database.max_landmarks, 100, 10000000, "", "database size limit; the least reliable landmarks are replaced");
-  s.add("database.frame_cap", &database.frame_cap, 0, 100000000, "frames", "no new landmarks after this frame (f_c); 0 = never cap");
+  s.add("database.frame_cap", &database.frame_cap, 0, 100000000, "frames", "no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap");
   s.add("database.auto_prune", &database.auto_prune, "remove landmarks that match more than one image feature");
   s.add("database.auto_update", &database.auto_update, "refresh a landmark's position when it is re-observed");
   s.add("database.unreliable_min_matches", &database.unreliable_min_matches, 1, 1000, "", "matches before a landmark's reliability is judged");

@@ -71,7 +71,7 @@ struct DatabaseConfig {
   double search_radius_px = 12;   // around the predicted projection of a landmark
   double max_descriptor_distance = 0.45;  // relative to descriptor norm (SIFT L2 after normalising)
   int max_landmarks = 20000;
-  int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks after this frame (0 = never)
+  int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks once the map is this many frames old (0 = never)
   bool auto_prune = false;        // Kyme 2018 §2.3.2: drop landmarks matching > 1 image feature
   bool auto_update = true;        // Kyme 2018 §2.3.3.2: refresh position on re-observation (best, test 6B)
   int unreliable_min_matches = 6; // prune landmarks that were outliers in most of >= N matches

@@ -279,6 +279,10 @@ namespace {
 constexpr double kTemplateSigmaFloorPx = 0.05;
 // Template tracking continues tracks seen in the last this many frame sets decided.
 constexpr size_t kTemplateTrackGapSets = 2;
+// A region found moving against the head is forgotten this many frame sets after it last did
+// (then tested afresh). In sets decided, not frame numbers: at camera pace the daemon drops ~15
+// sets behind each detected one, and 30 frame numbers were 2 tests.
+constexpr int64_t kRegionExpirySets = 30;
 }  // namespace
 
 void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
@@ -475,6 +479,7 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
     });
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
+  map_origin_frame_ = -1;
   static_scene_.clear();
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& l : db_.landmarks()) sum += l.X_ref;
@@ -825,7 +830,9 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
 
   // New landmarks: this frame's triangulations not matched to the database, moved into the
   // reference frame with the inverse of the current pose (Kyme 2018 fig. 1).
-  const bool capped = dbc.frame_cap > 0 && frame > dbc.frame_cap;
+  // Frame cap f_c (Kyme 2018 §2.3.4): counted from this map's first frame set, so a map begun
+  // again (reset_reference) or loaded mid-stream grows for its own first f_c frames too.
+  const bool capped = dbc.frame_cap > 0 && map_origin_frame_ >= 0 && frame - map_origin_frame_ > dbc.frame_cap;
   if (!capped) {
     // Projections of the existing map, to avoid adding a duplicate of a landmark whose
     // descriptor just failed to match.
@@ -953,7 +960,7 @@ int Tracker::static_inliers(const std::vector<estimation::Correspondence>& corr,
   return n;
 }
 
-double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameFeatures>& features,
+double Tracker::reject_deforming_regions(const std::vector<FrameFeatures>& features,
                                        std::vector<estimation::Correspondence>& corr,
                                        std::vector<std::array<int, 2>>& corr_feature,
                                        estimation::PoseSolution& sol) {
@@ -1024,7 +1031,7 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
   // Regions still moving in recent frames start out removed, so this frame's solve is not
   // pulled first and the search starts from the rigid rest.
   for (auto it = nonrigid_regions_.begin(); it != nonrigid_regions_.end();) {
-    if (frame - it->second > 30) {
+    if (decided_sets_ - it->second > kRegionExpirySets) {
       it = nonrigid_regions_.erase(it);
     } else {
       removed.push_back(it->first);
@@ -1073,7 +1080,7 @@ double Tracker::reject_deforming_regions(int64_t frame, const std::vector<FrameF
       const auto it = back.find(key);
       const bool in_place = it == back.end() || it->second.mm < 0.5 * pc_cfg.region_min_shift_mm ||
                             (it->second.chi2 < 10 && it->second.mm < pc_cfg.region_min_shift_mm);
-      if (!in_place) still.push_back({key, frame});
+      if (!in_place) still.push_back({key, decided_sets_});
     }
     nonrigid_regions_ = std::move(still);
   }
@@ -1262,6 +1269,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   map_applied_.wait_for(lock, kMapUpdateWait, [&] { return last_applied_job_frame_ >= last_job_frame_; });
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
+    map_origin_frame_ = -1;
     normals_fitted_for_ = {0, 0};
     static_scene_.clear();
     reset_tracking_locked();
@@ -1323,6 +1331,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     initialise_map(frame, features, tracks, result);
     result.times.map_ms = ms_since(t0);
     if (result.record.status == PoseStatus::ok) {
+      map_origin_frame_ = frame;
       ++reference_id_;
       last_M_ = Eigen::Isometry3d::Identity();
       history_ = {{t_ns, last_M_}};
@@ -1333,6 +1342,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     return;
   }
 
+  if (map_origin_frame_ < 0) map_origin_frame_ = frame;  // the first set tracked against a loaded map
   // Frame <-> database matching, guided by the predicted pose.
   t0 = Clock::now();
   const auto opts = solver_options();
@@ -1424,13 +1434,15 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   double regions_dropped = 0;  // fraction of this frame's matches in regions moving against the head
   if (solved && !template_only && config_.pose.region_rejection &&
       (!nonrigid_regions_.empty() || outlier_fraction_of() >= config_.pose.region_trigger_outlier_fraction))
-    regions_dropped = reject_deforming_regions(frame, features, corr, corr_feature, sol);
+    regions_dropped = reject_deforming_regions(features, corr, corr_feature, sol);
 
   result.correspondences = static_cast<int>(corr.size());
   result.database_size = static_cast<int>(db_.alive_count());
   if (!solved) {
-    if (sol.insufficient_points || corr.size() < size_t(config_.pose.min_inliers))
-      flags |= kFlagInsufficientPoints;
+    // Neither the prediction nor a relocalisation found enough consistent matches: a lost frame
+    // always says why (it said nothing when the prediction's window held enough matches that
+    // did not agree, in fast turns).
+    flags |= kFlagInsufficientPoints;
     return;
   }
 

@@ -177,7 +177,7 @@ class Tracker {
   // Facial expressions: finds map regions (cells of pose.region_size_m) whose observations agree
   // on a displacement against the head, drops them worst first and re-solves; then matches
   // again around the new pose without them. Returns the fraction of correspondences dropped.
-  double reject_deforming_regions(int64_t frame, const std::vector<FrameFeatures>& features,
+  double reject_deforming_regions(const std::vector<FrameFeatures>& features,
                                 std::vector<estimation::Correspondence>& corr,
                                 std::vector<std::array<int, 2>>& corr_feature,
                                 estimation::PoseSolution& sol);
@@ -280,8 +280,11 @@ class Tracker {
   Eigen::Vector3d map_centroid_ref_ = Eigen::Vector3d::Zero();
   estimation::PoseWorkspace workspace_;
   PatchGeometry patch_geometry_;
-  // Regions found moving against the head, and the last frame they still did: they stay out of
-  // the solve until they are back in place (reject_deforming_regions).
+  // The frame number of this map's first frame set (where it was initialised, or the first one
+  // tracked against a loaded map); -1 = none yet. database.frame_cap counts from here.
+  int64_t map_origin_frame_ = -1;
+  // Regions found moving against the head, and the last set (decided_sets_) they still did: they
+  // stay out of the solve until they are back in place (reject_deforming_regions).
   std::vector<std::pair<int64_t, int64_t>> nonrigid_regions_;
   // Whether this frame set may warp templates (pose.patch_warp): not while it looks non-rigid.
   bool warp_this_set_ = true;
