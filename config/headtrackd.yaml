@@ -148,6 +148,8 @@ pose:
   weighted_huber_px: 0
   # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]
   detector_sigma_px: 0.5
+  # observations of landmarks placed away from the reference pose (their first template taken more than 0.25 deg or 0.5 mm from it) count this much in the pose solve: they carry the error of the pose they were placed at (needs patch_refinement) range [0.01, 1]
+  new_landmark_weight: 1
   # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers
   region_rejection: true
   # outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place range [0, 1]

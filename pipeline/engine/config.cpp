@@ -77,6 +77,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.measured_template_precision", &pose.measured_template_precision, "also cap a template's weight by the scatter of its alignments about the solved poses, once seen in 3 solved frames (needs weight_observations)");
   s.add("pose.weighted_huber_px", &pose.weighted_huber_px, 0, 100, "px", "Huber threshold on sqrt(weight) x residual in the pose solve with tracked templates (0 = off): precise-weighted observations with large residuals count less");
   s.add("pose.detector_sigma_px", &pose.detector_sigma_px, 0.01, 10, "px", "positional noise of a detected keypoint (SIFT), the reference for the weights");
+  s.add("pose.new_landmark_weight", &pose.new_landmark_weight, 0.01, 1, "", "observations of landmarks placed away from the reference pose (their first template taken more than 0.25 deg or 0.5 mm from it) count this much in the pose solve: they carry the error of the pose they were placed at (needs patch_refinement)");
 
   s.add("pose.region_rejection", &pose.region_rejection, "drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers");
   s.add("pose.region_trigger_outlier_fraction", &pose.region_trigger_outlier_fraction, 0, 1, "", "outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place");

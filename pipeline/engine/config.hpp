@@ -148,6 +148,11 @@ struct PoseConfig {
   // against detector positions of detector_sigma_px.
   bool weight_observations = true;
   double detector_sigma_px = 0.5;
+  // Observations of a landmark placed away from the reference pose count this much in the solve
+  // (Tracker::landmark_weight; 1 = as any other). Such a landmark was placed at a solved pose and
+  // keeps that pose's error, which the map then treats as exact: on the mri2 forehead the weakly
+  // determined yaw of the first steps lived on in the landmarks added there.
+  double new_landmark_weight = 1.0;
   // A template's weight is also capped by how its alignments scattered about the solved poses
   // (a running mean of the squared residual, from its 3rd solved frame): the prediction misses
   // relief, perspective change and the template's own noise (mri2 bare forehead: 0.5 px RMS

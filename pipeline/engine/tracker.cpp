@@ -279,6 +279,10 @@ namespace {
 constexpr double kTemplateSigmaFloorPx = 0.05;
 // Template tracking continues tracks seen in the last this many frame sets decided.
 constexpr size_t kTemplateTrackGapSets = 2;
+// A landmark whose first template was taken this close to the reference pose was placed at it
+// (Tracker::landmark_weight).
+constexpr double kReferencePoseDeg = 0.25;
+constexpr double kReferencePoseM = 0.0005;
 // A region found moving against the head is forgotten this many frame sets after it last did
 // (then tested afresh). In sets decided, not frame numbers: at camera pace the daemon drops ~15
 // sets behind each detected one, and 30 frame numbers were 2 tests.
@@ -367,12 +371,25 @@ std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const L
   return A;
 }
 
+double Tracker::landmark_weight(const Landmark& l) const {
+  const double w = config_.pose.new_landmark_weight;
+  if (w >= 1.0 || l.templates.empty()) return 1.0;
+  // Placed at the reference: the pose there is the reference itself, exact. Elsewhere the landmark
+  // carries the error of the solved pose it was placed at (seeds 41-45 mri2 rotation steps: a
+  // landmark added in the first 1-2 deg steps kept their 0.3-0.7 deg yaw error).
+  const Landmark::Template& t = l.templates.front();
+  const double deg = t.q_M.angularDistance(Eigen::Quaterniond::Identity()) * 180.0 / M_PI;
+  const Eigen::Vector3d moved = t.q_M * map_centroid_ref_ + t.t_M - map_centroid_ref_;
+  return deg <= kReferencePoseDeg && moved.norm() <= kReferencePoseM ? 1.0 : w;
+}
+
 void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
                             const PatchAlignment& a, estimation::Correspondence& c,
                             const Eigen::Matrix2d& A) const {
   const auto& cam = rig_.cameras[size_t(camera)];
   c.aligned_px = start_px + A * a.offset;
   c.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(c.aligned_px)) + A * t.offset_px;
+  c.weight = landmark_weight(db_[size_t(c.landmark_id)]);
   // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
   // a floor for what it cannot see (perspective change within the template, calibration).
   if (config_.pose.weight_observations) {
@@ -386,7 +403,7 @@ void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const L
     // 0.505 mm, a quarter 0.104 / 0.404, none 0.127 / 0.401.
     if (config_.pose.measured_template_precision && t.residuals >= kTemplateResidualMinFrames)
       var = std::max(var, 0.25 * t.residual_px2);
-    c.weight = s_det * s_det / var;
+    c.weight *= s_det * s_det / var;
   }
 }
 
@@ -619,7 +636,7 @@ void Tracker::guided_match(const std::vector<FrameFeatures>& features, const Eig
       // is ambiguous; none of the claims is used.
       if (claim_count[size_t(cl.feature)] > 1) continue;
       corr.push_back({static_cast<int>(c), f.ideal_px[size_t(cl.feature)],
-                      db_[size_t(cl.landmark)].X_ref, cl.landmark});
+                      db_[size_t(cl.landmark)].X_ref, cl.landmark, landmark_weight(db_[size_t(cl.landmark)])});
       corr_feature.push_back({static_cast<int>(c), cl.feature});
     }
   }

@@ -154,6 +154,9 @@ class Tracker {
                     std::vector<std::array<int, 2>>& corr_feature) const;
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
+  // The factor on a landmark's observation weights: pose.new_landmark_weight when it was placed
+  // away from the reference pose (its first template's pose), else 1.
+  double landmark_weight(const Landmark& l) const;
   void reset_tracking_locked();
   std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
                                           const std::string& image_dir) const;

@@ -114,6 +114,25 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsWarpTemplatesToTheTurnedV
                        0.6, 0.8);
 }
 
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksPlacedAwayFromTheReferenceLess) {
+  // The forehead's yaw is weakly determined: the first 1-2 deg steps read 0.3-0.5 deg low, and
+  // the landmarks added there keep that error and hold every later step to it (the solve on the
+  // reference frame set's landmarks alone read 0.03-0.26 deg low, on those added in frames 3-5
+  // 0.3-0.7 deg). Off by default: on pet4's laser run, where solved poses are good to 0.03 mm,
+  // the landmarks added during the turn are the accurate ones (eyebrow raise, frames 40-75,
+  // seeds 7 / 8: 1.90 / 1.90 mm at 0.3 against 1.47 / 1.45 mm, measured with the reference set
+  // taken as the first 3 frames, the same landmarks as here on these robot steps, which hold still
+  // for frames 0-2). Measured over these 24 frames:
+  // 0.342 mm at 0.3, 0.511 mm at 1; seeds 41-45 medians 0.272 / 0.301 mm, means 0.245 / 0.361.
+  EngineConfig reweighted;
+  reweighted.pose.new_landmark_weight = 0.3;
+  const auto o = render_and_track_with("mri2-bare-rot-new-weight", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41",
+                                       {reweighted, EngineConfig{}});
+  EXPECT_EQ(o[0].tracked, 1.0);
+  EXPECT_LT(o[0].rmse_mm, 0.45);
+  EXPECT_LT(o[0].rmse_mm, 0.8 * o[1].rmse_mm);
+}
+
 TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
   // Faint skin: a template's alignments scatter more than their prediction says (relief,
   // perspective, its own noise), and the most over-trusted ones pull the weakly determined tilt.
