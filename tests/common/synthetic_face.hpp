@@ -33,6 +33,14 @@ struct Face {
       descriptor.push_back(d / cv::norm(d));
     }
   }
+  // Engine settings for tracking it: no working volume, the cap is not a head in a scanner.
+  static EngineConfig config() {
+    EngineConfig c;
+    c.masks.volume = "none";
+    return c;
+  }
+  // Frame sets at 30 Hz from t = 1 s.
+  static int64_t t_ns(int frame) { return 1'000'000'000 + frame * 33'333'333LL; }
   std::vector<FrameFeatures> observe(const Eigen::Isometry3d& M, double brow_mm, std::mt19937& rng,
                                      double noise_px = 0.1, size_t visible = 240) const {
     std::normal_distribution<double> noise(0, noise_px);

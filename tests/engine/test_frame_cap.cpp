@@ -19,11 +19,10 @@ Eigen::Isometry3d slow_motion(int frame) {
 }
 
 // Map size after each frame: half the face in view for frames [0, 8) and [30, 38), all of it
-// otherwise; the reference is reset before frame 30. Frames carry time at 30 Hz.
+// otherwise; the reference is reset before frame 30.
 std::vector<int> map_sizes(int frame_cap) {
   Face face;
-  EngineConfig config;
-  config.masks.volume = "none";
+  EngineConfig config = Face::config();
   config.database.frame_cap = frame_cap;
   Tracker tracker(face.rig, config);
   std::mt19937 rng(5);
@@ -32,7 +31,7 @@ std::vector<int> map_sizes(int frame_cap) {
     if (frame == 30) tracker.reset_reference();
     const bool half = frame < 8 || (frame >= 30 && frame < 38);
     auto f = face.observe(slow_motion(frame), 0, rng, 0.1, half ? 120 : 240);
-    const auto r = tracker.track(frame, 1'000'000'000 + frame * 33'333'333LL, f);
+    const auto r = tracker.track(frame, Face::t_ns(frame), f);
     EXPECT_NE(r.record.status, PoseStatus::lost) << "frame " << frame;
     sizes.push_back(r.database_size);
   }

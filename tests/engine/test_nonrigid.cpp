@@ -25,8 +25,7 @@ double brow(int frame) { return frame < 10 ? 0.0 : 4.0 * std::min(1.0, (frame - 
 // Gaussian noise per coordinate.
 std::vector<double> centre_errors(bool region_rejection, double noise_px = 0.1, int frames = 36) {
   Face face;
-  EngineConfig config;
-  config.masks.volume = "none";
+  EngineConfig config = Face::config();
   config.pose.region_rejection = region_rejection;
   Tracker tracker(face.rig, config);
   std::mt19937 rng(4);
@@ -34,7 +33,7 @@ std::vector<double> centre_errors(bool region_rejection, double noise_px = 0.1, 
   const Eigen::Vector3d centre(0, 0, 0.15);
   for (int frame = 0; frame < frames; ++frame) {
     auto f = face.observe(motion(frame), brow(frame), rng, noise_px);
-    const auto r = tracker.track(frame, 1'000'000'000 + frame * 33'333'333LL, f);
+    const auto r = tracker.track(frame, Face::t_ns(frame), f);
     Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
     M.linear() = r.record.q.toRotationMatrix();
     M.translation() = r.record.t_mm * 1e-3;
@@ -82,14 +81,13 @@ TEST(NonRigidRegions, ARegionStillShiftedStaysOutWhileTheRaiseIsHeld) {
 // rather than tracked on from it (Tracker::estimate_pose, pose.min_support_fraction).
 TEST(WeakSupport, APoseOnAFewOfTheUsualInliersIsSuspectAndTheNextIsRelocalised) {
   Face face;
-  EngineConfig config;
-  config.masks.volume = "none";
+  EngineConfig config = Face::config();
   Tracker tracker(face.rig, config);
   std::mt19937 rng(9);
   std::vector<FrameResult> results;
   for (int frame = 0; frame < 16; ++frame) {
     auto f = face.observe(motion(frame), 0, rng, 0.1, frame < 10 ? 240 : 40);
-    results.push_back(tracker.track(frame, 1'000'000'000 + frame * 33'333'333LL, f));
+    results.push_back(tracker.track(frame, Face::t_ns(frame), f));
   }
   ASSERT_EQ(results[9].record.status, PoseStatus::ok);
   const int map_before = results[9].database_size;

@@ -54,14 +54,20 @@ Outcome render_and_track(const std::string& name, const std::string& sim_args) {
   return render_and_track_with(name, sim_args, {EngineConfig{}})[0];
 }
 
-// A default-on feature earns its place: with it (the default configuration) the sequence is
-// fully tracked under max_rmse_mm, and below max_ratio of the error without it.
-void expect_default_beats(const std::string& name, const std::string& sim_args, const EngineConfig& without,
-                          double max_rmse_mm, double max_ratio) {
-  const auto o = render_and_track_with(name, sim_args, {EngineConfig{}, without});
+// With configuration `with` the sequence is fully tracked under max_rmse_mm, and below max_ratio
+// of the error with `without`.
+void expect_beats(const std::string& name, const std::string& sim_args, const EngineConfig& with,
+                  const EngineConfig& without, double max_rmse_mm, double max_ratio) {
+  const auto o = render_and_track_with(name, sim_args, {with, without});
   EXPECT_EQ(o[0].tracked, 1.0);
   EXPECT_LT(o[0].rmse_mm, max_rmse_mm);
   EXPECT_LT(o[0].rmse_mm, max_ratio * o[1].rmse_mm);
+}
+
+// A default-on feature earns its place: the default configuration beats the one without it.
+void expect_default_beats(const std::string& name, const std::string& sim_args, const EngineConfig& without,
+                          double max_rmse_mm, double max_ratio) {
+  expect_beats(name, sim_args, EngineConfig{}, without, max_rmse_mm, max_ratio);
 }
 
 TEST(TrackingIntegration, Pet4Clinical) {
@@ -126,11 +132,8 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksPlacedAwayF
   // 0.342 mm at 0.3, 0.511 mm at 1; seeds 41-45 medians 0.272 / 0.301 mm, means 0.245 / 0.361.
   EngineConfig reweighted;
   reweighted.pose.new_landmark_weight = 0.3;
-  const auto o = render_and_track_with("mri2-bare-rot-new-weight", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41",
-                                       {reweighted, EngineConfig{}});
-  EXPECT_EQ(o[0].tracked, 1.0);
-  EXPECT_LT(o[0].rmse_mm, 0.45);
-  EXPECT_LT(o[0].rmse_mm, 0.8 * o[1].rmse_mm);
+  expect_beats("mri2-bare-rot-new-weight", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", reweighted,
+               EngineConfig{}, 0.45, 0.8);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
