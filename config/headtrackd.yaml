@@ -64,6 +64,10 @@ database:
   max_landmarks: 20000
   # no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap [frames] range [0, 100000000]
   frame_cap: 0
+  # a new map is built again from the mean image of its first this many frame sets while the head holds still in them, and replaced by it when that gives more landmarks (one set's sensor noise stays in the reference otherwise; needs pose.template_tracking); 1 = the first set alone [frames] range [1, 100]
+  reference_frames: 3
+  # a frame set joins the reference mean while no map landmark moved more than this under its pose [mm] range [0, 10]
+  reference_still_mm: 0.3
   # remove landmarks that match more than one image feature
   auto_prune: false
   # refresh a landmark's position when it is re-observed
@@ -148,8 +152,8 @@ pose:
   weighted_huber_px: 0
   # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]
   detector_sigma_px: 0.5
-  # observations of landmarks placed away from the reference pose (their first template taken more than 0.25 deg or 0.5 mm from it) count this much in the pose solve: they carry the error of the pose they were placed at (needs patch_refinement) range [0.01, 1]
-  new_landmark_weight: 1
+  # a landmark added at a solved pose carries that pose's error: its observations count with the variance the pose's covariance puts on its projections, times this, added to their own; the solve's covariance is 4-8x optimistic on faint skin (mri2: 16 helps, pet4 gets worse); 0 = off range [0, 1000]
+  placement_uncertainty: 0
   # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers
   region_rejection: true
   # outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place range [0, 1]

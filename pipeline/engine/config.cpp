@@ -34,6 +34,8 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("database.max_descriptor_distance", &database.max_descriptor_distance, 0.05, 2, "", "largest accepted descriptor distance (unit-norm descriptors)");
   s.add("database.max_landmarks", &database.max_landmarks, 100, 10000000, "", "database size limit; the least reliable landmarks are replaced");
   s.add("database.frame_cap", &database.frame_cap, 0, 100000000, "frames", "no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap");
+  s.add("database.reference_frames", &database.reference_frames, 1, 100, "frames", "a new map is built again from the mean image of its first this many frame sets while the head holds still in them, and replaced by it when that gives more landmarks (one set's sensor noise stays in the reference otherwise; needs pose.template_tracking); 1 = the first set alone");
+  s.add("database.reference_still_mm", &database.reference_still_mm, 0, 10, "mm", "a frame set joins the reference mean while no map landmark moved more than this under its pose");
   s.add("database.auto_prune", &database.auto_prune, "remove landmarks that match more than one image feature");
   s.add("database.auto_update", &database.auto_update, "refresh a landmark's position when it is re-observed");
   s.add("database.unreliable_min_matches", &database.unreliable_min_matches, 1, 1000, "", "matches before a landmark's reliability is judged");
@@ -77,7 +79,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.measured_template_precision", &pose.measured_template_precision, "also cap a template's weight by the scatter of its alignments about the solved poses, once seen in 3 solved frames (needs weight_observations)");
   s.add("pose.weighted_huber_px", &pose.weighted_huber_px, 0, 100, "px", "Huber threshold on sqrt(weight) x residual in the pose solve with tracked templates (0 = off): precise-weighted observations with large residuals count less");
   s.add("pose.detector_sigma_px", &pose.detector_sigma_px, 0.01, 10, "px", "positional noise of a detected keypoint (SIFT), the reference for the weights");
-  s.add("pose.new_landmark_weight", &pose.new_landmark_weight, 0.01, 1, "", "observations of landmarks placed away from the reference pose (their first template taken more than 0.25 deg or 0.5 mm from it) count this much in the pose solve: they carry the error of the pose they were placed at (needs patch_refinement)");
+  s.add("pose.placement_uncertainty", &pose.placement_uncertainty, 0, 1000, "", "a landmark added at a solved pose carries that pose's error: its observations count with the variance the pose's covariance puts on its projections, times this, added to their own; the solve's covariance is 4-8x optimistic on faint skin (mri2: 16 helps, pet4 gets worse); 0 = off");
 
   s.add("pose.region_rejection", &pose.region_rejection, "drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers");
   s.add("pose.region_trigger_outlier_fraction", &pose.region_trigger_outlier_fraction, 0, 1, "", "outlier fraction from which regions are tested; once one is found moving, every frame is tested until it is back in place");

@@ -72,6 +72,11 @@ struct DatabaseConfig {
   double max_descriptor_distance = 0.45;  // relative to descriptor norm (SIFT L2 after normalising)
   int max_landmarks = 20000;
   int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks once the map is this many frames old (0 = never)
+  // The reference map is built again from the mean image of its first frame sets while the head
+  // holds still in them (Tracker::average_reference): a single set's sensor noise stays in
+  // every landmark and template of the reference for good.
+  int reference_frames = 3;
+  double reference_still_mm = 0.3;  // the most a map landmark may have moved for a set to count as still
   bool auto_prune = false;        // Kyme 2018 §2.3.2: drop landmarks matching > 1 image feature
   bool auto_update = true;        // Kyme 2018 §2.3.3.2: refresh position on re-observation (best, test 6B)
   int unreliable_min_matches = 6; // prune landmarks that were outliers in most of >= N matches
@@ -148,11 +153,11 @@ struct PoseConfig {
   // against detector positions of detector_sigma_px.
   bool weight_observations = true;
   double detector_sigma_px = 0.5;
-  // Observations of a landmark placed away from the reference pose count this much in the solve
-  // (Tracker::landmark_weight; 1 = as any other). Such a landmark was placed at a solved pose and
-  // keeps that pose's error, which the map then treats as exact: on the mri2 forehead the weakly
-  // determined yaw of the first steps lived on in the landmarks added there.
-  double new_landmark_weight = 1.0;
+  // A landmark added at a solved pose keeps that pose's error, which the map then treats as exact
+  // (on the mri2 forehead the weakly determined yaw of the first steps lived on in the landmarks
+  // added there). Its observations count with the variance the pose's covariance puts on its
+  // projections, times this, added to their own (Tracker::observation_weight); 0 = off.
+  double placement_uncertainty = 0;
   // A template's weight is also capped by how its alignments scattered about the solved poses
   // (a running mean of the squared residual, from its 3rd solved frame): the prediction misses
   // relief, perspective change and the template's own noise (mri2 bare forehead: 0.5 px RMS

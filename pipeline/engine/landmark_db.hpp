@@ -63,6 +63,10 @@ struct Landmark {
   // landmarks carried the fit, 0 = none yet. Not saved: refitted from a loaded map.
   Eigen::Vector3d normal_ref = Eigen::Vector3d::Zero();
   int normal_support = 0;
+  // Variance (ideal px^2, per image axis) its projections carry from the error of the solved
+  // pose it was placed at (Tracker::placement_variance_px2); 0 at the reference pose. Not saved:
+  // a loaded map is the new session's reference.
+  double placement_var_px2 = 0;
   const Template* template_for(int camera) const {
     for (const auto& t : templates)
       if (t.camera == camera) return &t;

@@ -184,7 +184,12 @@ void Tracker::detect(int camera, const cv::Mat& image, FrameFeatures& out, bool 
     return;
   }
   if (image.empty()) return;
-  detectors_[size_t(camera)]->detect(image, mask_for(camera), out);
+  detect_with(*detectors_[size_t(camera)], camera, image, out);
+}
+
+void Tracker::detect_with(FeatureDetector& detector, int camera, const cv::Mat& image,
+                          FrameFeatures& out) const {
+  detector.detect(image, mask_for(camera), out);
   compute_ideal_pixels(rig_.cameras[size_t(camera)], out);
   if (config_.pose.patch_refinement) {
     std::vector<cv::Point2f> points(out.keypoints.size());
@@ -279,10 +284,6 @@ namespace {
 constexpr double kTemplateSigmaFloorPx = 0.05;
 // Template tracking continues tracks seen in the last this many frame sets decided.
 constexpr size_t kTemplateTrackGapSets = 2;
-// A landmark whose first template was taken this close to the reference pose was placed at it
-// (Tracker::landmark_weight).
-constexpr double kReferencePoseDeg = 0.25;
-constexpr double kReferencePoseM = 0.0005;
 // A region found moving against the head is forgotten this many frame sets after it last did
 // (then tested afresh). In sets decided, not frame numbers: at camera pace the daemon drops ~15
 // sets behind each detected one, and 30 frame numbers were 2 tests.
@@ -371,16 +372,35 @@ std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const L
   return A;
 }
 
-double Tracker::landmark_weight(const Landmark& l) const {
-  const double w = config_.pose.new_landmark_weight;
-  if (w >= 1.0 || l.templates.empty()) return 1.0;
-  // Placed at the reference: the pose there is the reference itself, exact. Elsewhere the landmark
-  // carries the error of the solved pose it was placed at (seeds 41-45 mri2 rotation steps: a
-  // landmark added in the first 1-2 deg steps kept their 0.3-0.7 deg yaw error).
-  const Landmark::Template& t = l.templates.front();
-  const double deg = t.q_M.angularDistance(Eigen::Quaterniond::Identity()) * 180.0 / M_PI;
-  const Eigen::Vector3d moved = t.q_M * map_centroid_ref_ + t.t_M - map_centroid_ref_;
-  return deg <= kReferencePoseDeg && moved.norm() <= kReferencePoseM ? 1.0 : w;
+double Tracker::observation_weight(const Landmark& l, double w) const {
+  const double k = config_.pose.placement_uncertainty;
+  if (k > 0 && l.placement_var_px2 > 0) {
+    // Its own variance s_det^2 / w plus the placement's.
+    const double s_det = config_.pose.detector_sigma_px;
+    w /= 1.0 + w * k * l.placement_var_px2 / (s_det * s_det);
+  }
+  return w;
+}
+
+double Tracker::placement_variance_px2(const Track& t, const estimation::Matrix6d& covariance,
+                                       const Eigen::Vector3d& pivot_rig) const {
+  // The left perturbation [omega; v] about the pivot moves the point by omega x (X - pivot) + v.
+  Eigen::Matrix<double, 3, 6> J3;
+  const Eigen::Vector3d r = t.X_rig - pivot_rig;
+  J3.leftCols<3>() << 0, r.z(), -r.y(), -r.z(), 0, r.x(), r.y(), -r.x(), 0;
+  J3.rightCols<3>().setIdentity();
+  const Eigen::Matrix3d S = J3 * covariance * J3.transpose();
+  double var = 0;
+  for (int v = 0; v < t.num_views; ++v) {
+    const auto& pc = cameras_[size_t(t.camera[size_t(v)])];
+    const Eigen::Vector3d P = pc.to_cam(t.X_rig);
+    if (P.z() <= 1e-6) continue;
+    Eigen::Matrix<double, 2, 3> Jp;
+    Jp << pc.fx / P.z(), 0, -pc.fx * P.x() / (P.z() * P.z()), 0, pc.fy / P.z(), -pc.fy * P.y() / (P.z() * P.z());
+    const Eigen::Matrix<double, 2, 3> J = Jp * pc.R_cam_rig;
+    var += 0.5 * (J * S * J.transpose()).trace();
+  }
+  return t.num_views > 0 ? var / t.num_views : 0;
 }
 
 void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const Landmark::Template& t,
@@ -389,7 +409,7 @@ void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const L
   const auto& cam = rig_.cameras[size_t(camera)];
   c.aligned_px = start_px + A * a.offset;
   c.ideal_px = cam.normalized_to_ideal_pixel(cam.pixel_to_normalized(c.aligned_px)) + A * t.offset_px;
-  c.weight = landmark_weight(db_[size_t(c.landmark_id)]);
+  c.weight = 1.0;
   // Weighted against detector positions (weight 1) by the alignment's predicted variance, with
   // a floor for what it cannot see (perspective change within the template, calibration).
   if (config_.pose.weight_observations) {
@@ -405,6 +425,7 @@ void Tracker::place_aligned(int camera, const Eigen::Vector2d& start_px, const L
       var = std::max(var, 0.25 * t.residual_px2);
     c.weight *= s_det * s_det / var;
   }
+  c.weight = observation_weight(db_[size_t(c.landmark_id)], c.weight);
 }
 
 int Tracker::track_templates(int64_t seen_since_frame, const std::vector<FrameFeatures>& features,
@@ -497,6 +518,8 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
   map_origin_frame_ = -1;
+  reference_sum_.clear();  // a loaded map is its own reference: no mean of this session's sets
+  reference_count_ = 0;
   static_scene_.clear();
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const auto& l : db_.landmarks()) sum += l.X_ref;
@@ -636,7 +659,7 @@ void Tracker::guided_match(const std::vector<FrameFeatures>& features, const Eig
       // is ambiguous; none of the claims is used.
       if (claim_count[size_t(cl.feature)] > 1) continue;
       corr.push_back({static_cast<int>(c), f.ideal_px[size_t(cl.feature)],
-                      db_[size_t(cl.landmark)].X_ref, cl.landmark, landmark_weight(db_[size_t(cl.landmark)])});
+                      db_[size_t(cl.landmark)].X_ref, cl.landmark, observation_weight(db_[size_t(cl.landmark)], 1.0)});
       corr_feature.push_back({static_cast<int>(c), cl.feature});
     }
   }
@@ -700,9 +723,10 @@ cv::Mat track_descriptors(const Track& t, const std::vector<FrameFeatures>& feat
 
 void Tracker::add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
                            const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
-                           int64_t frame) {
+                           int64_t frame, double placement_var_px2) {
   // Seen now at t.X_rig, its static-scene hypothesis; each view's patch becomes its template.
   const int li = db_.add(X_ref, track_descriptors(t, features), static_cast<int>(frame), t.X_rig);
+  db_[size_t(li)].placement_var_px2 = placement_var_px2;
   for (int v = 0; v < t.num_views; ++v) {
     const int c = t.camera[size_t(v)];
     add_template(db_[size_t(li)], c, features[size_t(c)], t.feature[size_t(v)], M);
@@ -743,8 +767,81 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
   result.record.inliers = static_cast<int>(keep.size());
 }
 
+void Tracker::average_reference(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
+                                bool ok, std::vector<cv::Mat>& rebuild, int& sets) {
+  rebuild.clear();
+  sets = 0;
+  if (reference_count_ == 0) return;
+  bool still = ok && features.size() == reference_sum_.size();
+  for (size_t c = 0; still && c < features.size(); ++c) {
+    const cv::Mat& image = features[c].image;
+    still = !image.empty() && image.type() == CV_8U && image.size() == reference_sum_[c].size();
+  }
+  // Still: no landmark of the map moved more than reference_still_mm under this set's pose.
+  for (size_t li = 0; still && li < db_.size(); ++li) {
+    const Landmark& l = db_[li];
+    if (l.alive && (M * l.X_ref - l.X_ref).norm() * 1e3 > config_.database.reference_still_mm) still = false;
+  }
+  if (still) {
+    for (size_t c = 0; c < features.size(); ++c) cv::accumulate(features[c].image, reference_sum_[c]);
+    if (++reference_count_ < config_.database.reference_frames) return;
+  }
+  if (reference_count_ >= 2) {
+    sets = reference_count_;
+    rebuild.resize(reference_sum_.size());
+    for (size_t c = 0; c < reference_sum_.size(); ++c)
+      reference_sum_[c].convertTo(rebuild[c], CV_8U, 1.0 / reference_count_);
+  }
+  reference_sum_.clear();
+  reference_count_ = 0;
+}
+
+void Tracker::detect_reference(const std::vector<cv::Mat>& images, std::vector<FrameFeatures>& features,
+                               std::vector<Track>& tracks) {
+  const size_t n = rig_.cameras.size();
+  features.assign(n, FrameFeatures{});
+  tracks.clear();
+  if (images.size() != n) return;
+  while (reference_detectors_.size() < n) reference_detectors_.push_back(make_detector(config_.detector));
+  for (size_t c = 0; c < n; ++c)
+    if (!images[c].empty()) detect_with(*reference_detectors_[c], static_cast<int>(c), images[c], features[c]);
+  CrossViewStats stats;
+  cross_view_.match(features, tracks, stats);
+}
+
+int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& features,
+                               const std::vector<Track>& tracks, int sets) {
+  // The reference pose stays: the head held still over the mean, so the new map is the old one
+  // with less noise in its positions and templates. Only a richer map replaces the old one: where
+  // the mean image gives no more landmarks than frame 0 and the still sets since added (pet4:
+  // textured faces among clutter, 38-63 landmarks against 74-116), a smaller map of the same views
+  // would only have fewer to match (measured: pet4 laser 300 frames, seeds 6 / 7, 0.83 / 0.97 mm
+  // against 0.42 / 0.63 mm); on the mri2 forehead it gives 82-110 against 48-66.
+  LandmarkDatabase old = std::move(db_);
+  const Eigen::Vector3d old_centroid = map_centroid_ref_;
+  const auto old_normals = normals_fitted_for_;
+  db_ = LandmarkDatabase(old.dims());
+  normals_fitted_for_ = {0, 0};
+  FrameResult r;
+  initialise_map(frame, features, tracks, r);
+  if (r.record.status != PoseStatus::ok || db_.alive_count() <= old.alive_count()) {
+    db_ = std::move(old);
+    map_centroid_ref_ = old_centroid;
+    normals_fitted_for_ = old_normals;
+    return 0;
+  }
+  // Each template is the mean of that many sets' patches already: later patches average into it
+  // with their due weight (average_template).
+  const int frames = std::clamp(sets, 1, config_.pose.template_average_frames);
+  for (size_t li = 0; li < db_.size(); ++li)
+    for (auto& t : db_[li].templates) t.frames = frames;
+  ++map_epoch_;
+  return r.new_landmarks;
+}
+
 int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
                         const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                        const estimation::Matrix6d& covariance, const Eigen::Vector3d& pivot_rig,
                         const std::vector<estimation::Correspondence>& corr,
                         const std::vector<std::array<int, 2>>& corr_feature,
                         const std::vector<std::uint8_t>& inliers) {
@@ -878,7 +975,9 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
       if (near) continue;
-      add_landmark(tr, M_inv * tr.X_rig, features, M, frame);
+      const double placement_var =
+          config_.pose.placement_uncertainty > 0 ? placement_variance_px2(tr, covariance, pivot_rig) : 0.0;
+      add_landmark(tr, M_inv * tr.X_rig, features, M, frame, placement_var);
       ++added;
     }
   }
@@ -1240,6 +1339,10 @@ int Tracker::apply_map_update(MapUpdateJob& job) {
   if (!job.pending) return 0;
   job.pending = false;
   int added = 0;
+  // A reference rebuild detects in its mean images first, without holding up the pose stage.
+  std::vector<FrameFeatures> reference_features;
+  std::vector<Track> reference_tracks;
+  if (!job.reference_images.empty()) detect_reference(job.reference_images, reference_features, reference_tracks);
   {
     std::lock_guard lock(db_mutex_);
     last_applied_job_frame_ = std::max(last_applied_job_frame_, job.frame);
@@ -1249,7 +1352,13 @@ int Tracker::apply_map_update(MapUpdateJob& job) {
         db_.remap(job.corr_ids, indices);
         for (size_t k = 0; k < job.corr.size() && k < indices.size(); ++k) job.corr[k].landmark_id = indices[k];
       }
-      added = update_map(job.frame, job.features, job.tracks, job.M, job.corr, job.corr_feature, job.inliers);
+      if (!job.reference_images.empty())
+        added = rebuild_reference(job.frame, reference_features, reference_tracks, job.reference_sets);
+      // This set's own update, unless the rebuild replaced the map it was made against (or an
+      // earlier rebuild did).
+      if (job.updates_map && added == 0 && job.map_epoch == map_epoch_)
+        added = update_map(job.frame, job.features, job.tracks, job.M, job.covariance, job.pivot_rig, job.corr,
+                           job.corr_feature, job.inliers);
     }
   }
   map_applied_.notify_all();
@@ -1270,7 +1379,9 @@ void Tracker::reset_reference() { reset_requested_ = true; }
 
 void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatures>& features,
                             std::vector<Track>& tracks, FrameResult& result, MapUpdateJob& job) {
-  job.pending = false;
+  job.pending = job.updates_map = false;
+  job.reference_images.clear();
+  job.reference_sets = 0;
   uint32_t& flags = result.record.flags;  // why a frame is lost or suspect (pose_flags.hpp)
   result.record.frame = frame;
   result.record.t_ns = t_ns;
@@ -1288,6 +1399,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     db_ = LandmarkDatabase(db_.dims());
     map_origin_frame_ = -1;
     normals_fitted_for_ = {0, 0};
+    reference_sum_.clear();
+    reference_count_ = 0;
     static_scene_.clear();
     reset_tracking_locked();
     last_M_ = Eigen::Isometry3d::Identity();
@@ -1354,10 +1467,35 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       history_ = {{t_ns, last_M_}};
       last_good_set_ = decided_sets_;
       update_facial_masks(last_M_);
+      // The reference mean starts with this set (average_reference).
+      reference_sum_.clear();
+      reference_count_ = 0;
+      if (config_.database.reference_frames > 1 &&
+          std::all_of(features.begin(), features.end(), [](const FrameFeatures& f) { return f.image.type() == CV_8U && !f.image.empty(); })) {
+        for (const auto& f : features) {
+          reference_sum_.emplace_back();
+          f.image.convertTo(reference_sum_.back(), CV_32F);
+        }
+        reference_count_ = 1;
+      }
     }
     result.database_size = static_cast<int>(db_.alive_count());
     return;
   }
+  // A set that is not a good, still one ends the reference mean: one with two sets or more in
+  // it rebuilds the map (this set's job then does that instead of its own update).
+  const auto end_reference_mean = [&] {
+    std::vector<cv::Mat> images;
+    int sets = 0;
+    average_reference(features, Eigen::Isometry3d::Identity(), false, images, sets);
+    if (images.empty()) return;
+    job.pending = true;
+    job.reference_id = reference_id_.load();
+    job.frame = frame;
+    job.reference_images = std::move(images);
+    job.reference_sets = sets;
+    last_job_frame_ = frame;
+  };
 
   if (map_origin_frame_ < 0) map_origin_frame_ = frame;  // the first set tracked against a loaded map
   // Frame <-> database matching, guided by the predicted pose.
@@ -1460,6 +1598,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // always says why (it said nothing when the prediction's window held enough matches that
     // did not agree, in fast turns).
     flags |= kFlagInsufficientPoints;
+    end_reference_mean();
     return;
   }
 
@@ -1481,6 +1620,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       weak_support = typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical;
       if (weak_support && 2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
         flags |= kFlagInsufficientPoints;
+        end_reference_mean();
         return;
       }
     }
@@ -1507,6 +1647,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
     if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
       flags |= kFlagJumpRejected;
+      end_reference_mean();
       return;  // lost: a stale pose is never repeated as valid
     }
     if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
@@ -1550,12 +1691,25 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // 20-inlier relocalisation 4.8 mm off, then frames 230-243 all ~5 mm off). The next frame
   // tracked from it adds them. Runs later, in apply_map_update().
   result.database_size = static_cast<int>(db_.alive_count());
-  const bool updates_map = !suspect && !(flags & kFlagRelocalized) &&
-                           outlier_fraction <= config_.database.max_update_outlier_fraction;
+  bool updates_map = !suspect && !(flags & kFlagRelocalized) &&
+                     outlier_fraction <= config_.database.max_update_outlier_fraction;
+  std::vector<cv::Mat> reference_images;
+  int reference_sets = 0;
+  average_reference(features, sol.M, updates_map, reference_images, reference_sets);
+  if (!reference_images.empty()) {
+    // The reference mean is complete (or ends here): its rebuild comes first in this set's job.
+    job.pending = true;
+    job.reference_id = reference_id_.load();
+    job.frame = frame;
+    job.reference_images = std::move(reference_images);
+    job.reference_sets = reference_sets;
+    last_job_frame_ = frame;
+  }
   if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database
     // before this job runs.
     job.db_generation = db_.generation();
+    job.map_epoch = map_epoch_;
     last_job_frame_ = frame;
     job.corr_ids.resize(corr.size());
     for (size_t k = 0; k < corr.size(); ++k) job.corr_ids[k] = db_[size_t(corr[k].landmark_id)].id;
@@ -1563,9 +1717,12 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   lock.unlock();
   if (updates_map) {
     job.pending = true;
+    job.updates_map = true;
     job.reference_id = reference_id_.load();
     job.frame = frame;
     job.M = sol.M;
+    job.covariance = sol.covariance;
+    job.pivot_rig = sol.pivot_rig;
     job.features = std::move(features);
     job.tracks = std::move(tracks);
     job.corr = std::move(corr);

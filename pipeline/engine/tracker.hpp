@@ -51,11 +51,16 @@ struct FrameResult {
 // can run on its own thread after the pose was published.
 struct MapUpdateJob {
   bool pending = false;
+  bool updates_map = false;  // carries this set's own update (the fields below)
   uint32_t reference_id = 0;  // a job from before a reference reset is discarded
+  uint64_t map_epoch = 0;     // ... and an update made against a map rebuilt since (Tracker::map_epoch_)
   int64_t frame = 0;
   std::vector<FrameFeatures> features;
   std::vector<Track> tracks;
   Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+  // M's covariance about pivot_rig (estimation::PoseSolution): new landmarks carry its error.
+  estimation::Matrix6d covariance = estimation::Matrix6d::Zero();
+  Eigen::Vector3d pivot_rig = Eigen::Vector3d::Zero();
   std::vector<estimation::Correspondence> corr;
   std::vector<std::array<int, 2>> corr_feature;
   std::vector<std::uint8_t> inliers;  // per correspondence
@@ -63,6 +68,10 @@ struct MapUpdateJob {
   // again if an earlier job compacted the database in between.
   uint64_t db_generation = 0;
   std::vector<int64_t> corr_ids;
+  // Non-empty: first build the reference map again from these mean images (one per camera,
+  // Tracker::average_reference); the update above then applies only if that kept the old map.
+  std::vector<cv::Mat> reference_images;
+  int reference_sets = 0;  // frame sets in that mean
 };
 
 struct FaceLandmark {
@@ -154,9 +163,13 @@ class Tracker {
                     std::vector<std::array<int, 2>>& corr_feature) const;
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
-  // The factor on a landmark's observation weights: pose.new_landmark_weight when it was placed
-  // away from the reference pose (its first template's pose), else 1.
-  double landmark_weight(const Landmark& l) const;
+  // An observation's weight w (relative to a detector position's) with the landmark's placement
+  // variance added to its own (pose.placement_uncertainty).
+  double observation_weight(const Landmark& l, double w) const;
+  // The variance (ideal px^2 per axis, mean over its views) that the error of pose M with
+  // covariance `covariance` about `pivot_rig` puts on the projections of a point at X_rig.
+  double placement_variance_px2(const Track& t, const estimation::Matrix6d& covariance,
+                                const Eigen::Vector3d& pivot_rig) const;
   void reset_tracking_locked();
   std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
                                           const std::string& image_dir) const;
@@ -165,11 +178,28 @@ class Tracker {
   // its views' templates.
   void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
                     const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
-                    int64_t frame);
+                    int64_t frame, double placement_var_px2 = 0);
   void initialise_map(int64_t frame, const std::vector<FrameFeatures>& features,
                       const std::vector<Track>& tracks, FrameResult& result);
+  // Detection of one camera's image with a given detector (the detect stage's, or the map
+  // thread's own for the reference rebuild).
+  void detect_with(FeatureDetector& detector, int camera, const cv::Mat& image, FrameFeatures& out) const;
+  // The reference mean (database.reference_frames): adds this set's images while the head holds
+  // still at pose M; when the mean is complete, or the head moved with at least two sets in it,
+  // moves the mean images into `rebuild` and their number of sets into `sets` (else leaves it
+  // empty). Under db_mutex_.
+  void average_reference(const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M, bool ok,
+                         std::vector<cv::Mat>& rebuild, int& sets);
+  // The rebuild: keypoints and tracks of the mean images (map thread, no lock needed), then the
+  // map replaced by one initialised from them at the same reference pose, or kept when that
+  // fails or would not be larger (under db_mutex_; returns the new map's landmarks, 0 when kept).
+  void detect_reference(const std::vector<cv::Mat>& images, std::vector<FrameFeatures>& features,
+                        std::vector<Track>& tracks);
+  int rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& features,
+                        const std::vector<Track>& tracks, int sets);
   int update_map(int64_t frame, const std::vector<FrameFeatures>& features,
                  const std::vector<Track>& tracks, const Eigen::Isometry3d& M,
+                 const estimation::Matrix6d& covariance, const Eigen::Vector3d& pivot_rig,
                  const std::vector<estimation::Correspondence>& corr,
                  const std::vector<std::array<int, 2>>& corr_feature,
                  const std::vector<std::uint8_t>& inliers);
@@ -286,6 +316,12 @@ class Tracker {
   // The frame number of this map's first frame set (where it was initialised, or the first one
   // tracked against a loaded map); -1 = none yet. database.frame_cap counts from here.
   int64_t map_origin_frame_ = -1;
+  // The reference mean: per camera the sum of the images of the still sets since the map was
+  // initialised, and how many; 0 = not averaging (database.reference_frames).
+  std::vector<cv::Mat> reference_sum_;
+  int reference_count_ = 0;
+  std::vector<std::unique_ptr<FeatureDetector>> reference_detectors_;  // the map thread's
+  uint64_t map_epoch_ = 0;  // counts reference rebuilds; under db_mutex_
   // Regions found moving against the head, and the last set (decided_sets_) they still did: they
   // stay out of the solve until they are back in place (reject_deforming_regions).
   std::vector<std::pair<int64_t, int64_t>> nonrigid_regions_;

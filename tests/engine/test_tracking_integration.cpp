@@ -6,6 +6,7 @@
 #include <cstdlib>
 #include <future>
 #include <optional>
+#include <set>
 
 #include "tests/common/test_data.hpp"
 #include "io/dataset.hpp"
@@ -120,31 +121,97 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsWarpTemplatesToTheTurnedV
                        0.6, 0.8);
 }
 
-TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksPlacedAwayFromTheReferenceLess) {
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksByTheirPlacementUncertainty) {
   // The forehead's yaw is weakly determined: the first 1-2 deg steps read 0.3-0.5 deg low, and
   // the landmarks added there keep that error and hold every later step to it (the solve on the
   // reference frame set's landmarks alone read 0.03-0.26 deg low, on those added in frames 3-5
-  // 0.3-0.7 deg). Off by default: on pet4's laser run, where solved poses are good to 0.03 mm,
-  // the landmarks added during the turn are the accurate ones (eyebrow raise, frames 40-75,
-  // seeds 7 / 8: 1.90 / 1.90 mm at 0.3 against 1.47 / 1.45 mm, measured with the reference set
-  // taken as the first 3 frames, the same landmarks as here on these robot steps, which hold still
-  // for frames 0-2). Measured over these 24 frames:
-  // 0.342 mm at 0.3, 0.511 mm at 1; seeds 41-45 medians 0.272 / 0.301 mm, means 0.245 / 0.361.
-  EngineConfig reweighted;
-  reweighted.pose.new_landmark_weight = 0.3;
-  expect_beats("mri2-bare-rot-new-weight", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", reweighted,
-               EngineConfig{}, 0.45, 0.8);
+  // 0.3-0.7 deg). pose.placement_uncertainty adds the variance a landmark's placement pose puts
+  // on its projections to its observations', times the factor: 16 stands for the solve's sigma
+  // being ~4x optimistic here (measured 4-8x). Measured over these 24 frames: 0.239 mm at 16,
+  // 0.341 mm off; seeds 41-45 means 0.190 / 0.269 mm (rotation steps), 0.186 / 0.282 mm
+  // (translation steps), 0.135 / 0.169 mm (clinical, 60 frames); at 1: 0.253 / 0.252 / 0.157 mm.
+  // Off by default: on pet4's laser run with events the landmarks added in the turn are the
+  // rigid, accurate ones (seeds 6 / 7 at 16: 0.58 / 4.73 mm against 0.42 / 0.63 mm; at 1: 0.50 /
+  // 0.74 mm).
+  EngineConfig weighted;
+  weighted.pose.placement_uncertainty = 16;
+  expect_beats("mri2-bare-rot-placement", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", weighted,
+               EngineConfig{}, 0.3, 0.8);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
+  // The reference map of one frame set keeps that set's sensor noise in every landmark and
+  // template for good: 42 landmarks, and frames 1-2, which hold still, read 0.28 / 0.18 mm. Built
+  // again from the mean of frames 0-2 (database.reference_frames 3): 85 landmarks, frames 3-10
+  // 0.07-0.24 mm against 0.27-0.70 mm. Measured over these 24 frames: 0.341 mm, against 0.511 mm
+  // from frame 0 alone; seeds 41-45 means (medians) 0.269 / 0.361 mm (0.267 / 0.301) on rotation
+  // steps, 0.282 / 0.323 mm (0.248 / 0.341) on translation steps, 0.169 / 0.232 mm (0.167 / 0.197)
+  // on 60 clinical frames. pet4 keeps its first map (a smaller one from the mean): unchanged.
+  EngineConfig single;
+  single.database.reference_frames = 1;
+  expect_default_beats("mri2-bare-rot-reference", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", single,
+                       0.45, 0.8);
+}
+
+// Tracks the given frame sets of a dataset, in that order, with the default configuration.
+std::vector<FrameResult> track_sets(Tracker& tracker, const Dataset& dataset, const std::vector<size_t>& sets) {
+  std::vector<FrameResult> results;
+  for (size_t i : sets) {
+    const FrameSet& fs = dataset.frame_sets[i];
+    std::vector<cv::Mat> images;
+    for (size_t c = 0; c < dataset.cams.size(); ++c) {
+      const auto& cam = dataset.cams[c];
+      auto img = load_image(cam.images[size_t(fs.image[c])].path, cam.model.width, cam.model.height);
+      EXPECT_TRUE(img.ok());
+      images.push_back(img ? *img : cv::Mat());
+    }
+    results.push_back(tracker.process(int64_t(i), fs.t_ns, images));
+  }
+  return results;
+}
+
+TEST(TrackingIntegration, TheReferenceMeanTakesOnlyStillSets) {
+  // Robot steps hold still for frames 0-2, then turn 1 deg (frame 3). The map is built again
+  // from the mean of the three still sets, at the same reference pose; a set that moved ends
+  // the mean, and with one set in it the first map stays.
+  const auto data = test::render_sim("track-reference-mean", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41");
+  auto dataset = load_dataset(data);
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  const auto first_frames = [](const Tracker& tracker) {
+    std::set<int> f;
+    for (const auto& l : const_cast<Tracker&>(tracker).database().landmarks())
+      if (l.alive) f.insert(l.first_frame);
+    return f;
+  };
+  {
+    Tracker tracker(dataset->rig(), EngineConfig{});
+    const auto r = track_sets(tracker, *dataset, {0, 1, 2, 3});
+    for (const auto& x : r) EXPECT_EQ(x.record.status, PoseStatus::ok);
+    EXPECT_EQ(tracker.reference_id(), 1u) << "the same reference pose";
+    EXPECT_GT(r[2].new_landmarks, r[0].new_landmarks) << "the mean image gives more landmarks than one set";
+    const auto f = first_frames(tracker);
+    EXPECT_EQ(f.count(0), 0u) << "frame 0's map was replaced";
+    EXPECT_EQ(f.count(2), 1u);
+  }
+  {
+    Tracker tracker(dataset->rig(), EngineConfig{});
+    const auto r = track_sets(tracker, *dataset, {0, 3, 4});
+    for (const auto& x : r) EXPECT_EQ(x.record.status, PoseStatus::ok);
+    EXPECT_EQ(first_frames(tracker).count(0), 1u) << "a set 1 deg away ended the mean: no rebuild";
+  }
+  std::filesystem::remove_all(data.parent_path());
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasuredScatter) {
   // Faint skin: a template's alignments scatter more than their prediction says (relief,
   // perspective, its own noise), and the most over-trusted ones pull the weakly determined tilt.
   // Capping each template's weight by the scatter it showed in solved frames: measured over these
-  // 60 frames 0.104 mm, against 0.195 mm with the predicted precision only.
+  // 60 frames 0.095 mm, against 0.116 mm with the predicted precision only (with the reference
+  // from frame 0 alone, before database.reference_frames: 0.104 against 0.195 mm).
   EngineConfig predicted_only;
   predicted_only.pose.measured_template_precision = false;
-  expect_default_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", predicted_only, 0.15,
-                       0.75);
+  expect_default_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", predicted_only, 0.13,
+                       0.9);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalTracksBetweenDetectionsByTemplates) {
