@@ -152,7 +152,7 @@ pose:
   weighted_huber_px: 0
   # positional noise of a detected keypoint (SIFT), the reference for the weights [px] range [0.01, 10]
   detector_sigma_px: 0.5
-  # a landmark added at a solved pose carries that pose's error: its observations count with the variance the pose's covariance puts on its projections, times this, added to their own; the solve's covariance is 4-8x optimistic on faint skin (mri2: 16 helps, pet4 gets worse); 0 = off range [0, 1000]
+  # a landmark added at a solved pose carries that pose's error: its observations count with the variance the pose's covariance puts on its projections, times this, added to their own; not while a map region is out of the solve (non-rigid); the solve's covariance is 4-8x optimistic on faint skin (mri2: 16 helps, pet4's leave-pair transits get worse); 0 = off range [0, 1000]
   placement_uncertainty: 0
   # drop map regions that move coherently against the head (facial expressions) from the solve, in frames with many outliers
   region_rejection: true

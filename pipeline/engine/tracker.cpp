@@ -374,7 +374,9 @@ std::optional<Eigen::Matrix2d> Tracker::template_warp(const Landmark& l, const L
 
 double Tracker::observation_weight(const Landmark& l, double w) const {
   const double k = config_.pose.placement_uncertainty;
-  if (k > 0 && l.placement_var_px2 > 0) {
+  // Not while part of the map moves against the head: the landmarks added around it are then
+  // the rigid support, whatever pose they were placed at.
+  if (k > 0 && l.placement_var_px2 > 0 && warp_this_set_) {
     // Its own variance s_det^2 / w plus the placement's.
     const double s_det = config_.pose.detector_sigma_px;
     w /= 1.0 + w * k * l.placement_var_px2 / (s_det * s_det);

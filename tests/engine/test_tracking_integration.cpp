@@ -132,7 +132,9 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksByTheirPlac
   // (translation steps), 0.135 / 0.169 mm (clinical, 60 frames); at 1: 0.253 / 0.252 / 0.157 mm.
   // Off by default: on pet4's laser run with events the landmarks added in the turn are the
   // rigid, accurate ones (seeds 6 / 7 at 16: 0.58 / 4.73 mm against 0.42 / 0.63 mm; at 1: 0.50 /
-  // 0.74 mm).
+  // 0.74 mm). Not applied while a region is out of the solve, the eyebrow raise is as without it
+  // (frames 40-75: 0.87 / 1.45 mm), but the leave-pair transits relocalise on few inliers 3-18 mm
+  // off (1.23 / 1.93 mm).
   EngineConfig weighted;
   weighted.pose.placement_uncertainty = 16;
   expect_beats("mri2-bare-rot-placement", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", weighted,
