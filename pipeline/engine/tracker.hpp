@@ -325,7 +325,8 @@ class Tracker {
   // Regions found moving against the head, and the last set (decided_sets_) they still did: they
   // stay out of the solve until they are back in place (reject_deforming_regions).
   std::vector<std::pair<int64_t, int64_t>> nonrigid_regions_;
-  // Whether this frame set may warp templates (pose.patch_warp): not while it looks non-rigid.
+  // Whether this frame set may warp templates (pose.patch_warp) and weigh landmarks by their
+  // placement (pose.placement_uncertainty): not while it looks non-rigid.
   bool warp_this_set_ = true;
   std::pair<size_t, int64_t> normals_fitted_for_{0, 0};  // update_normals(): map size, newest id
 };
