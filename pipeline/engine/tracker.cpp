@@ -1401,8 +1401,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     db_ = LandmarkDatabase(db_.dims());
     map_origin_frame_ = -1;
     normals_fitted_for_ = {0, 0};
-    reference_sum_.clear();
-    reference_count_ = 0;
     static_scene_.clear();
     reset_tracking_locked();
     last_M_ = Eigen::Isometry3d::Identity();
@@ -1484,12 +1482,12 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     result.database_size = static_cast<int>(db_.alive_count());
     return;
   }
-  // A set that is not a good, still one ends the reference mean: one with two sets or more in
-  // it rebuilds the map (this set's job then does that instead of its own update).
-  const auto end_reference_mean = [&] {
+  // This set in the reference mean (a still one at pose M when `still`; any other ends it). A
+  // complete mean, or one ended with two sets or more, rebuilds the map first in this set's job.
+  const auto feed_reference_mean = [&](const Eigen::Isometry3d& M, bool still) {
     std::vector<cv::Mat> images;
     int sets = 0;
-    average_reference(features, Eigen::Isometry3d::Identity(), false, images, sets);
+    average_reference(features, M, still, images, sets);
     if (images.empty()) return;
     job.pending = true;
     job.reference_id = reference_id_.load();
@@ -1600,7 +1598,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // always says why (it said nothing when the prediction's window held enough matches that
     // did not agree, in fast turns).
     flags |= kFlagInsufficientPoints;
-    end_reference_mean();
+    feed_reference_mean(Eigen::Isometry3d::Identity(), false);
     return;
   }
 
@@ -1622,7 +1620,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       weak_support = typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical;
       if (weak_support && 2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
         flags |= kFlagInsufficientPoints;
-        end_reference_mean();
+        feed_reference_mean(Eigen::Isometry3d::Identity(), false);
         return;
       }
     }
@@ -1649,7 +1647,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
     if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
       flags |= kFlagJumpRejected;
-      end_reference_mean();
+      feed_reference_mean(Eigen::Isometry3d::Identity(), false);
       return;  // lost: a stale pose is never repeated as valid
     }
     if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
@@ -1695,18 +1693,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   result.database_size = static_cast<int>(db_.alive_count());
   bool updates_map = !suspect && !(flags & kFlagRelocalized) &&
                      outlier_fraction <= config_.database.max_update_outlier_fraction;
-  std::vector<cv::Mat> reference_images;
-  int reference_sets = 0;
-  average_reference(features, sol.M, updates_map, reference_images, reference_sets);
-  if (!reference_images.empty()) {
-    // The reference mean is complete (or ends here): its rebuild comes first in this set's job.
-    job.pending = true;
-    job.reference_id = reference_id_.load();
-    job.frame = frame;
-    job.reference_images = std::move(reference_images);
-    job.reference_sets = reference_sets;
-    last_job_frame_ = frame;
-  }
+  feed_reference_mean(sol.M, updates_map);
   if (updates_map) {
     // Ids as well as indices: the map update of an earlier frame may compact the database
     // before this job runs.

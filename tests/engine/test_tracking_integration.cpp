@@ -155,19 +155,24 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheSt
                        0.45, 0.8);
 }
 
-// Tracks the given frame sets of a dataset, in that order, with the default configuration.
+// One frame set's images, per camera (empty where one failed to load, which fails the test).
+std::vector<cv::Mat> load_images(const Dataset& dataset, const FrameSet& fs) {
+  std::vector<cv::Mat> images;
+  for (size_t c = 0; c < dataset.cams.size(); ++c) {
+    const auto& cam = dataset.cams[c];
+    auto img = load_image(cam.images[size_t(fs.image[c])].path, cam.model.width, cam.model.height);
+    EXPECT_TRUE(img.ok());
+    images.push_back(img ? *img : cv::Mat());
+  }
+  return images;
+}
+
+// Tracks the given frame sets of a dataset, in that order.
 std::vector<FrameResult> track_sets(Tracker& tracker, const Dataset& dataset, const std::vector<size_t>& sets) {
   std::vector<FrameResult> results;
   for (size_t i : sets) {
     const FrameSet& fs = dataset.frame_sets[i];
-    std::vector<cv::Mat> images;
-    for (size_t c = 0; c < dataset.cams.size(); ++c) {
-      const auto& cam = dataset.cams[c];
-      auto img = load_image(cam.images[size_t(fs.image[c])].path, cam.model.width, cam.model.height);
-      EXPECT_TRUE(img.ok());
-      images.push_back(img ? *img : cv::Mat());
-    }
-    results.push_back(tracker.process(int64_t(i), fs.t_ns, images));
+    results.push_back(tracker.process(int64_t(i), fs.t_ns, load_images(dataset, fs)));
   }
   return results;
 }
@@ -179,9 +184,9 @@ TEST(TrackingIntegration, TheReferenceMeanTakesOnlyStillSets) {
   const auto data = test::render_sim("track-reference-mean", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41");
   auto dataset = load_dataset(data);
   ASSERT_TRUE(dataset.ok()) << dataset.error().message;
-  const auto first_frames = [](const Tracker& tracker) {
+  const auto first_frames = [](Tracker& tracker) {
     std::set<int> f;
-    for (const auto& l : const_cast<Tracker&>(tracker).database().landmarks())
+    for (const auto& l : tracker.database().landmarks())
       if (l.alive) f.insert(l.first_frame);
     return f;
   };
@@ -267,12 +272,9 @@ std::vector<PoseRecord> track_at_daemon_pace(const Dataset& dataset, const Engin
     const FrameSet& fs = dataset.frame_sets[i];
     const bool keypoints = tracker.detection_due();
     std::vector<FrameFeatures> features(dataset.cams.size());
-    for (size_t c = 0; c < dataset.cams.size(); ++c) {
-      const auto& cam = dataset.cams[c];
-      auto img = load_image(cam.images[size_t(fs.image[c])].path, cam.model.width, cam.model.height);
-      EXPECT_TRUE(img.ok());
-      if (img) tracker.detect(int(c), *img, features[c], keypoints);
-    }
+    const std::vector<cv::Mat> images = load_images(dataset, fs);
+    for (size_t c = 0; c < images.size(); ++c)
+      if (!images[c].empty()) tracker.detect(int(c), images[c], features[c], keypoints);
     FrameResult result;
     std::vector<Track> tracks;
     tracker.match_views(features, tracks, result);
