@@ -108,10 +108,12 @@ pose:
   jump_max_deg: 10
   # largest translation change between frames [mm] range [0.1, 1000]
   jump_max_mm: 20
+  # the jump limits for a pose relocalised on few inliers (under 3 x min_inliers), as a fraction range [0.01, 1]
+  weak_relocalisation_jump_fraction: 0.2
   # inlier limit for relocalisation [px] range [0.1, 50]
   ransac_threshold_px: 3
   # RANSAC hypotheses for relocalisation range [10, 100000]
-  ransac_iterations: 400
+  ransac_iterations: 4000
   # JtJ condition number above which a pose is ill-conditioned range [10, 1e+16]
   max_condition: 100000000
   # place matched keypoints by aligning each landmark's image template from the frame that defined it (less jitter than SIFT positions)

@@ -56,6 +56,8 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.suspect_outlier_fraction", &pose.suspect_outlier_fraction, 0, 1, "", "outlier fraction above which a pose is suspect (non-rigid motion)");
   s.add("pose.jump_max_deg", &pose.jump_max_deg, 0.1, 180, "deg", "largest rotation change between frames");
   s.add("pose.jump_max_mm", &pose.jump_max_mm, 0.1, 1000, "mm", "largest translation change between frames");
+  s.add("pose.weak_relocalisation_jump_fraction", &pose.weak_relocalisation_jump_fraction, 0.01, 1, "",
+        "the jump limits for a pose relocalised on few inliers (under 3 x min_inliers), as a fraction");
   s.add("pose.ransac_threshold_px", &pose.ransac_threshold_px, 0.1, 50, "px", "inlier limit for relocalisation");
   s.add("pose.ransac_iterations", &pose.ransac_iterations, 10, 100000, "", "RANSAC hypotheses for relocalisation");
   s.add("pose.max_condition", &pose.max_condition, 10, 1e16, "", "JtJ condition number above which a pose is ill-conditioned");

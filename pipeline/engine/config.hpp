@@ -112,8 +112,12 @@ struct PoseConfig {
   double min_support_fraction = 0.25;     // fewer inliers than this x the recent median: suspect (or lost)
   double jump_max_deg = 10;          // ancestor pose-jump gate, per frame
   double jump_max_mm = 20;
+  // The jump limits for a relocalisation on few inliers (under 3 x min_inliers), as a fraction.
+  double weak_relocalisation_jump_fraction = 0.2;
   double ransac_threshold_px = 3.0;
-  int ransac_iterations = 400;
+  // Relocalisation hypotheses at most (adaptive stop): a blurred or new view matches the map
+  // with 10-15 % inliers, for which 400 samples of 3 hold an all-inlier one with p ~ 0.3-0.7.
+  int ransac_iterations = 4000;
   double max_condition = 1e8;        // JtJ condition number above: ill-conditioned
   // Photometric refinement of matched keypoints (pipeline/engine/patch_refine.hpp): observations
   // placed by aligning the landmark's template from the frame that defined it.

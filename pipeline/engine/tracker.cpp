@@ -288,6 +288,8 @@ constexpr size_t kTemplateTrackGapSets = 2;
 // (then tested afresh). In sets decided, not frame numbers: at camera pace the daemon drops ~15
 // sets behind each detected one, and 30 frame numbers were 2 tests.
 constexpr int64_t kRegionExpirySets = 30;
+// RANSAC hypotheses at most for the static-scene split (separate_static_scene).
+constexpr int kStaticSplitHypotheses = 400;
 }  // namespace
 
 void Tracker::refine_observations(const std::vector<FrameFeatures>& features,
@@ -1264,7 +1266,9 @@ void Tracker::separate_static_scene(std::vector<estimation::Correspondence>& cor
   // Tight: with the usual 2 px, a tilted pose that also fits a few coil points that moved (by
   // mismatch) can beat the head's own motion on the inlier count.
   o.threshold_px = 0.5 * config_.pose.absolute_threshold_px;
-  o.max_iterations = config_.pose.ransac_iterations;
+  // Its own budget, not the relocalisation's (pose.ransac_iterations): this runs in tracked sets,
+  // on the moved group that the last pose mostly explains.
+  o.max_iterations = kStaticSplitHypotheses;
   o.min_inliers = min_group;
   // The previous pose as the first hypothesis, not this frame's solve, which may be the pose
   // fitting both groups.
@@ -1639,13 +1643,23 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // its support is broad: the head may be back from a turn the frames between did not follow
   // (pet4 leave-pair: 150 mm and 50 deg in 4 frames, 103 inliers). With few inliers it is gated
   // too: a few blurred matches in a fast turn can agree on a wrong pose (14 inliers, 26 mm off).
+  // A relocalisation on few inliers is held to a fraction of those limits
+  // (pose.weak_relocalisation_jump_fraction): a head seen on a few landmarks in a new view
+  // (leave-pair, held 53 deg turned) is relocalised set after set, and with enough RANSAC
+  // hypotheses some sets find a consensus of 18-20 near-misses 3-6 deg off the sets around them
+  // while the head barely moves (pet4 laser 300 frames, seed 7, pose.ransac_iterations 4000:
+  // frames 230 and 234, 11.0 and 5.2 mm off, now lost; frame 235, 6.3 mm, two sets after the last
+  // solved one, still passes the doubled limit).
   const bool broad_relocalisation =
       (flags & kFlagRelocalized) && sol.num_inliers >= 3 * config_.pose.min_inliers;
+  const double jump_scale =
+      (flags & kFlagRelocalized) && !broad_relocalisation ? config_.pose.weak_relocalisation_jump_fraction : 1.0;
   if (gap <= 5 && !broad_relocalisation) {  // gap > 5 when there is no good frame yet
     const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
     const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
     const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
-    if (rot_deg > config_.pose.jump_max_deg * gap || move_mm > config_.pose.jump_max_mm * gap) {
+    if (rot_deg > jump_scale * config_.pose.jump_max_deg * gap ||
+        move_mm > jump_scale * config_.pose.jump_max_mm * gap) {
       flags |= kFlagJumpRejected;
       feed_reference_mean(Eigen::Isometry3d::Identity(), false);
       return;  // lost: a stale pose is never repeated as valid

@@ -114,5 +114,56 @@ TEST(WeakSupport, APoseOnAFewOfTheUsualInliersIsSuspectAndTheNextIsRelocalised) 
     }
   }
 }
+
+// A head seen on a few landmarks only is relocalised set after set; one of those relocalisations
+// that lands degrees away from the sets around it, while the head barely moves, is a consensus of
+// a few mismatches, and is lost rather than reported (pose.weak_relocalisation_jump_fraction; pet4
+// laser 300 frames, seed 7: 3-6 deg off, 5-11 mm on the brain, among sets 0.6 mm off).
+std::vector<FrameResult> weak_relocalisations(double weak_jump_fraction) {
+  Face face;
+  EngineConfig config = Face::config();
+  config.pose.weak_relocalisation_jump_fraction = weak_jump_fraction;
+  Tracker tracker(face.rig, config);
+  std::mt19937 rng(9);
+  std::vector<FrameResult> results;
+  for (int frame = 0; frame < 16; ++frame) {
+    Eigen::Isometry3d M = motion(frame);
+    // Set 13 shows its few landmarks where a pose 4 deg turned about the cap's centre puts them.
+    const Eigen::Vector3d centre = M * Eigen::Vector3d(0, 0, 0.15);
+    if (frame == 13)
+      M = Eigen::Translation3d(centre) * Eigen::AngleAxisd(4 * M_PI / 180, Eigen::Vector3d::UnitY()) *
+          Eigen::Translation3d(-centre) * M;
+    auto f = face.observe(M, 0, rng, 0.1, frame < 10 ? 240 : 8);
+    results.push_back(tracker.track(frame, Face::t_ns(frame), f));
+  }
+  return results;
+}
+
+TEST(WeakSupport, AWeakRelocalisationFarFromTheSetsBeforeIsLost) {
+  const auto gated = weak_relocalisations(0.2), ungated = weak_relocalisations(1.0);
+  for (int frame = 10; frame < 16; ++frame) {
+    SCOPED_TRACE(frame);
+    std::printf("set %d: %s %s / %s %s\n", frame, to_string(gated[size_t(frame)].record.status),
+                describe_flags(gated[size_t(frame)].record.flags).c_str(),
+                to_string(ungated[size_t(frame)].record.status),
+                describe_flags(ungated[size_t(frame)].record.flags).c_str());
+  }
+  // Sets 11-12 and 14-15 are weak relocalisations at the right pose; 13 is 4 deg off.
+  for (int frame : {11, 12, 14, 15}) {
+    SCOPED_TRACE(frame);
+    ASSERT_NE(gated[size_t(frame)].record.status, PoseStatus::lost);
+    EXPECT_TRUE(gated[size_t(frame)].record.flags & kFlagRelocalized);
+    EXPECT_LT(gated[size_t(frame)].record.inliers, 3 * Face::config().pose.min_inliers);
+    Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+    M.linear() = gated[size_t(frame)].record.q.toRotationMatrix();
+    M.translation() = gated[size_t(frame)].record.t_mm * 1e-3;
+    const Eigen::Vector3d centre(0, 0, 0.15);
+    EXPECT_LT((M * centre - motion(frame) * centre).norm() * 1e3, 0.5);
+  }
+  EXPECT_EQ(gated[13].record.status, PoseStatus::lost);
+  EXPECT_TRUE(gated[13].record.flags & kFlagJumpRejected);
+  // Under the plain jump gate (10 deg per set) the wrong pose is reported.
+  EXPECT_NE(ungated[13].record.status, PoseStatus::lost);
+}
 }  // namespace
 }  // namespace headtrack
