@@ -390,8 +390,7 @@ double Tracker::placement_variance_px2(const Track& t, const estimation::Matrix6
                                        const Eigen::Vector3d& pivot_rig) const {
   // The left perturbation [omega; v] about the pivot moves the point by omega x (X - pivot) + v.
   Eigen::Matrix<double, 3, 6> J3;
-  const Eigen::Vector3d r = t.X_rig - pivot_rig;
-  J3.leftCols<3>() << 0, r.z(), -r.y(), -r.z(), 0, r.x(), r.y(), -r.x(), 0;
+  J3.leftCols<3>() = -estimation::skew(t.X_rig - pivot_rig);
   J3.rightCols<3>().setIdentity();
   const Eigen::Matrix3d S = J3 * covariance * J3.transpose();
   double var = 0;
@@ -399,9 +398,7 @@ double Tracker::placement_variance_px2(const Track& t, const estimation::Matrix6
     const auto& pc = cameras_[size_t(t.camera[size_t(v)])];
     const Eigen::Vector3d P = pc.to_cam(t.X_rig);
     if (P.z() <= 1e-6) continue;
-    Eigen::Matrix<double, 2, 3> Jp;
-    Jp << pc.fx / P.z(), 0, -pc.fx * P.x() / (P.z() * P.z()), 0, pc.fy / P.z(), -pc.fy * P.y() / (P.z() * P.z());
-    const Eigen::Matrix<double, 2, 3> J = Jp * pc.R_cam_rig;
+    const Eigen::Matrix<double, 2, 3> J = pc.pixel_jacobian_rig(P);
     var += 0.5 * (J * S * J.transpose()).trace();
   }
   return t.num_views > 0 ? var / t.num_views : 0;
