@@ -62,6 +62,14 @@ database:
   max_descriptor_distance: 0.45
   # database size limit; the least reliable landmarks are replaced range [100, 10000000]
   max_landmarks: 20000
+  # experimental keyframes: a frame set adds new landmarks only when its head rotation differs by more than this (0 = not a criterion), or its translation at the map's centre by more than keyframe_translation_mm, from every earlier new view (fewer landmarks that carry a pose's error: at 2 and 2, mri2 seeds 41-50 translation steps 0.253 -> 0.197 mm median, but pet4 laser with events 0.42 / 0.72 -> 0.70 / 0.94 mm on seeds 6 / 7; README); both 0 = every set adds [deg] range [0, 180]
+  keyframe_rotation_deg: 0
+  # the translation for keyframe_rotation_deg (0 = not a criterion) [mm] range [0, 1000]
+  keyframe_translation_mm: 0
+  # with keyframes: a frame set with at least this many new landmarks per inlier adds them wherever it is (skin newly in view) range [0, 1000]
+  keyframe_new_fraction: 0.2
+  # with keyframes: a frame set with fewer inliers adds new landmarks wherever it is (a thin map needs them more than it drifts from them) range [0, 1000000]
+  keyframe_min_inliers: 200
   # no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap [frames] range [0, 100000000]
   frame_cap: 0
   # a new map is built again from the mean image of its first this many frame sets while the head holds still in them, and replaced by it when that gives more landmarks (one set's sensor noise stays in the reference otherwise; needs pose.template_tracking); 1 = the first set alone [frames] range [1, 100]

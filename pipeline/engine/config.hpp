@@ -72,6 +72,12 @@ struct DatabaseConfig {
   double max_descriptor_distance = 0.45;  // relative to descriptor norm (SIFT L2 after normalising)
   int max_landmarks = 20000;
   int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks once the map is this many frames old (0 = never)
+  // Keyframes (Tracker::is_keyframe): a set adds landmarks only when its pose is this far from
+  // every earlier new view; 0 and 0 = every set adds (the default: pet4 laser gets worse).
+  double keyframe_rotation_deg = 0;
+  double keyframe_translation_mm = 0;
+  int keyframe_min_inliers = 200;  // a set with fewer inliers adds landmarks wherever it is
+  double keyframe_new_fraction = 0.2;  // and one with this many new landmarks per inlier
   // The reference map is built again from the mean image of its first frame sets while the head
   // holds still in them (Tracker::average_reference): a single set's sensor noise stays in
   // every landmark and template of the reference for good.

@@ -519,6 +519,7 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
   map_origin_frame_ = -1;
+  keyframe_poses_.clear();
   reference_sum_.clear();  // a loaded map is its own reference: no mean of this session's sets
   reference_count_ = 0;
   static_scene_.clear();
@@ -837,7 +838,29 @@ int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& 
   for (size_t li = 0; li < db_.size(); ++li)
     for (auto& t : db_[li].templates) t.frames = frames;
   ++map_epoch_;
+  keyframe_poses_ = {Eigen::Isometry3d::Identity()};
   return r.new_landmarks;
+}
+
+bool Tracker::is_keyframe(const Eigen::Isometry3d& M) const {
+  // New landmarks only from views the map does not cover yet (keyframes, as PTAM and ORB-SLAM
+  // map): each one is placed with its set's pose error, which its later observations then pull
+  // every pose towards, so a map grown from every set drifts along the pose's weakest direction
+  // (mri2: rotation about the forehead patch). At 2 deg / 2 mm, mri2 seeds 41-50 medians:
+  // clinical 0.154 -> 0.140 mm, translation steps 0.253 -> 0.197, rotation steps 0.268 -> 0.246.
+  // Off by default: pet4's laser run with events gets worse (seeds 6 / 7: 0.42 / 0.72 -> 0.70 /
+  // 0.94 mm, most of it in the eyebrow raise), and so does a thin map (mri2 bare clinical seed
+  // 1: 0.095 -> 0.134 mm), whose extra landmarks cut noise more than they add drift.
+  const auto& dbc = config_.database;
+  const Eigen::Vector3d& c = map_centroid_ref_;
+  for (const Eigen::Isometry3d& K : keyframe_poses_) {
+    const double angle_deg = Eigen::AngleAxisd(M.linear() * K.linear().transpose()).angle() * 180.0 / M_PI;
+    const double shift_mm = (M * c - K * c).norm() * 1e3;
+    if ((dbc.keyframe_rotation_deg <= 0 || angle_deg <= dbc.keyframe_rotation_deg) &&
+        (dbc.keyframe_translation_mm <= 0 || shift_mm <= dbc.keyframe_translation_mm))
+      return false;  // near this one
+  }
+  return true;
 }
 
 int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
@@ -964,6 +987,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
         grids[c].build(proj[c], pc.width, pc.height, 16);
       }
     }
+    std::vector<size_t> fresh;  // tracks that would be new landmarks
     for (size_t t = 0; t < tracks.size(); ++t) {
       if (track_matched[t]) continue;
       const Track& tr = tracks[t];
@@ -975,7 +999,21 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
         grids[c].for_each_near(features[c].ideal_px[size_t(tr.feature[size_t(v)])],
                                dbc.new_landmark_min_separation_px, [&](int) { near = true; });
       }
-      if (near) continue;
+      if (!near) fresh.push_back(t);
+    }
+    // Keyframes (is_keyframe): a set near one adds landmarks only while the map is thin here,
+    // or when much that it has not seen came into view (unmasked, uncovered skin).
+    // Only a new view is remembered as a keyframe, so the list grows with the poses covered, not
+    // with time.
+    const bool gated = dbc.keyframe_rotation_deg > 0 || dbc.keyframe_translation_mm > 0;
+    const size_t inlier_count = size_t(std::count(inliers.begin(), inliers.end(), std::uint8_t{1}));
+    const bool new_view = !fresh.empty() && (!gated || is_keyframe(M));
+    const bool adds = new_view || inlier_count < size_t(std::max(0, dbc.keyframe_min_inliers)) ||
+                      double(fresh.size()) >= dbc.keyframe_new_fraction * double(inlier_count);
+    if (gated && new_view) keyframe_poses_.push_back(M);
+    if (!adds) fresh.clear();
+    for (const size_t t : fresh) {
+      const Track& tr = tracks[t];
       const double placement_var =
           config_.pose.placement_uncertainty > 0 ? placement_variance_px2(tr, covariance, pivot_rig) : 0.0;
       add_landmark(tr, M_inv * tr.X_rig, features, M, frame, placement_var);
@@ -1401,6 +1439,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
     map_origin_frame_ = -1;
+    keyframe_poses_.clear();
     normals_fitted_for_ = {0, 0};
     static_scene_.clear();
     reset_tracking_locked();
@@ -1463,6 +1502,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     result.times.map_ms = ms_since(t0);
     if (result.record.status == PoseStatus::ok) {
       map_origin_frame_ = frame;
+      keyframe_poses_ = {Eigen::Isometry3d::Identity()};
       ++reference_id_;
       last_M_ = Eigen::Isometry3d::Identity();
       history_ = {{t_ns, last_M_}};

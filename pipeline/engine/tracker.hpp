@@ -174,6 +174,8 @@ class Tracker {
   std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
                                           const std::string& image_dir) const;
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
+  // Whether a set at pose M may add landmarks: it is far from every keyframe (database.keyframe_*).
+  bool is_keyframe(const Eigen::Isometry3d& M) const;
   // Adds a track of this frame (head motion M) to the map at X_ref (the reference frame), with
   // its views' templates.
   void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
@@ -316,6 +318,9 @@ class Tracker {
   // The frame number of this map's first frame set (where it was initialised, or the first one
   // tracked against a loaded map); -1 = none yet. database.frame_cap counts from here.
   int64_t map_origin_frame_ = -1;
+  // The new views that added landmarks to this map (is_keyframe), the reference first; empty =
+  // none yet (a loaded map). Only kept while database.keyframe_* gate the map.
+  std::vector<Eigen::Isometry3d> keyframe_poses_;
   // The reference mean: per camera the sum of the images of the still sets since the map was
   // initialised, and how many; 0 = not averaging (database.reference_frames).
   std::vector<cv::Mat> reference_sum_;
