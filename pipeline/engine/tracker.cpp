@@ -852,15 +852,19 @@ bool Tracker::is_keyframe(const Eigen::Isometry3d& M) const {
   // 0.94 mm, most of it in the eyebrow raise), and so does a thin map (mri2 bare clinical seed
   // 1: 0.095 -> 0.134 mm), whose extra landmarks cut noise more than they add drift.
   const auto& dbc = config_.database;
-  const Eigen::Vector3d& c = map_centroid_ref_;
   for (const Eigen::Isometry3d& K : keyframe_poses_) {
-    const double angle_deg = Eigen::AngleAxisd(M.linear() * K.linear().transpose()).angle() * 180.0 / M_PI;
-    const double shift_mm = (M * c - K * c).norm() * 1e3;
-    if ((dbc.keyframe_rotation_deg <= 0 || angle_deg <= dbc.keyframe_rotation_deg) &&
-        (dbc.keyframe_translation_mm <= 0 || shift_mm <= dbc.keyframe_translation_mm))
+    const PoseDifference d = pose_difference(M, K);
+    if ((dbc.keyframe_rotation_deg <= 0 || d.rotation_deg <= dbc.keyframe_rotation_deg) &&
+        (dbc.keyframe_translation_mm <= 0 || d.shift_mm <= dbc.keyframe_translation_mm))
       return false;  // near this one
   }
   return true;
+}
+
+Tracker::PoseDifference Tracker::pose_difference(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) const {
+  const Eigen::Isometry3d delta = A * B.inverse();
+  return {rotation_angle(delta.linear()) * 180.0 / M_PI,
+          ((A * map_centroid_ref_) - (B * map_centroid_ref_)).norm() * 1e3};
 }
 
 int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& features,
@@ -1692,17 +1696,15 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   const double jump_scale =
       (flags & kFlagRelocalized) && !broad_relocalisation ? config_.pose.weak_relocalisation_jump_fraction : 1.0;
   if (gap <= 5 && !broad_relocalisation) {  // gap > 5 when there is no good frame yet
-    const Eigen::Isometry3d delta = sol.M * last_M_.inverse();
-    const double rot_deg = rotation_angle(delta.linear()) * 180.0 / M_PI;
-    const double move_mm = ((sol.M * map_centroid_ref_) - (last_M_ * map_centroid_ref_)).norm() * 1e3;
-    if (rot_deg > jump_scale * config_.pose.jump_max_deg * gap ||
-        move_mm > jump_scale * config_.pose.jump_max_mm * gap) {
+    const PoseDifference d = pose_difference(sol.M, last_M_);
+    if (d.rotation_deg > jump_scale * config_.pose.jump_max_deg * gap ||
+        d.shift_mm > jump_scale * config_.pose.jump_max_mm * gap) {
       flags |= kFlagJumpRejected;
       feed_reference_mean(Eigen::Isometry3d::Identity(), false);
       return;  // lost: a stale pose is never repeated as valid
     }
-    if (rot_deg > 0.5 * config_.pose.jump_max_deg * gap ||
-        move_mm > 0.5 * config_.pose.jump_max_mm * gap)
+    if (d.rotation_deg > 0.5 * config_.pose.jump_max_deg * gap ||
+        d.shift_mm > 0.5 * config_.pose.jump_max_mm * gap)
       flags |= kFlagHighVelocity;
   }
 

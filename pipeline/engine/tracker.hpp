@@ -176,6 +176,13 @@ class Tracker {
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
   // Whether a set at pose M may add landmarks: it is far from every keyframe (database.keyframe_*).
   bool is_keyframe(const Eigen::Isometry3d& M) const;
+  // How far apart two head poses are: the rotation between them, and the distance between the
+  // places they put the map's centre (the jump gate's and the keyframes' measure).
+  struct PoseDifference {
+    double rotation_deg = 0;
+    double shift_mm = 0;
+  };
+  PoseDifference pose_difference(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) const;
   // Adds a track of this frame (head motion M) to the map at X_ref (the reference frame), with
   // its views' templates.
   void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
@@ -319,7 +326,7 @@ class Tracker {
   // tracked against a loaded map); -1 = none yet. database.frame_cap counts from here.
   int64_t map_origin_frame_ = -1;
   // The new views that added landmarks to this map (is_keyframe), the reference first; empty =
-  // none yet (a loaded map). Only kept while database.keyframe_* gate the map.
+  // none yet (a loaded map). Grows only while database.keyframe_* gate the map.
   std::vector<Eigen::Isometry3d> keyframe_poses_;
   // The reference mean: per camera the sum of the images of the still sets since the map was
   // initialised, and how many; 0 = not averaging (database.reference_frames).
