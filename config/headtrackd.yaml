@@ -7,7 +7,7 @@ detector:
   # feature detector (SIFT, Lowe 2004) one of: sift
   type: "sift"
   # strongest features kept per image, 0 = all range [0, 100000]
-  max_features: 2000
+  max_features: 6000
   # SIFT layers per octave range [1, 8]
   octave_layers: 3
   # SIFT contrast threshold range [0.001, 0.2]

@@ -11,11 +11,17 @@ namespace headtrack {
 
 struct DetectorConfig {
   std::string type = "sift";
-  int max_features = 2000;          // per image, strongest kept (0 = all)
+  // Per image, strongest kept (0 = all). At the low contrast threshold below a pet4 image holds
+  // ~12 000, and the strongest 2000 lay mostly on the headrest, gown and bed: a head 50 deg
+  // turned in a new view kept ~30 of the map's landmarks near a keypoint and relocalised on ~20
+  // inliers set after set. At 6000, pet4 laser 300 frames with events, seeds 6 / 7 / 8: 0.421 /
+  // 0.718 / 0.597 -> 0.204 / 0.383 / 0.275 mm (the eyebrow raise, frames 40-75, 0.87 / 1.47 ->
+  // 0.36 / 0.50 mm); an mri2 image holds ~2240, all kept now (seeds 41-50 medians 0.154 / 0.253 /
+  // 0.268 -> 0.158 / 0.221 / 0.262 mm).
+  int max_features = 6000;
   int octave_layers = 3;            // Lowe 2004
   // Well below Lowe's 0.04: bare forehead skin is faint (mri2 at 0.02: ~5 forehead landmarks in
-  // the first frame, at 0.005: 25-42). Where texture is rich the max_features cap picks the
-  // strongest anyway (pet4: the same features, ~20 % slower detection).
+  // the first frame, at 0.005: 25-42).
   double contrast_threshold = 0.005;
   double edge_threshold = 10;
   double sigma = 1.6;

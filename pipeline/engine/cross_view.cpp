@@ -40,16 +40,16 @@ void CrossViewMatcher::match_pair(size_t pair, const FrameFeatures& a, const Fra
   std::vector<int> arg_b(size_t(nb), -1);
   std::vector<int> claims_b(size_t(nb), 0);  // how many a-features chose this b-feature
 
+  // b's features near each epipolar line, from b's features ordered along the lines.
+  estimation::EpipolarIndex index(F);
+  index.build(b.ideal_px);
+  std::vector<int> near;
   for (int i = 0; i < na; ++i) {
-    const Eigen::Vector3d xa(a.ideal_px[size_t(i)].x(), a.ideal_px[size_t(i)].y(), 1.0);
-    const Eigen::Vector3d l = F * xa;  // epipolar line in b
-    const double ln = std::hypot(l.x(), l.y());
-    if (ln < 1e-12) continue;
-    const double lim = max_px * ln;
     const float* da = a.descriptors.ptr<float>(i);
-    for (int j = 0; j < nb; ++j) {
+    near.clear();
+    index.near_line(a.ideal_px[size_t(i)], max_px, near);
+    for (const int j : near) {
       const auto& xb = b.ideal_px[size_t(j)];
-      if (std::abs(l.x() * xb.x() + l.y() * xb.y() + l.z()) > lim) continue;
       // Symmetric check: distance of xa to the line F^T xb.
       if (!estimation::passes_epipolar(F, a.ideal_px[size_t(i)], xb, max_px)) continue;
       const float d = descriptor_distance2(da, b.descriptors.ptr<float>(j), dims);

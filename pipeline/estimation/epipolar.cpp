@@ -5,6 +5,8 @@
 #include <cmath>
 #include <limits>
 
+#include <Eigen/SVD>
+
 #include "pipeline/estimation/pinhole.hpp"
 #include "pipeline/estimation/se3.hpp"
 
@@ -26,6 +28,83 @@ Eigen::Matrix3d fundamental_from_calibration(const CameraModel& a, const CameraM
   const double n = F.norm();
   if (n > 0) F /= n;
   return F;
+}
+
+EpipolarIndex::EpipolarIndex(const Eigen::Matrix3d& F) : F_(F) {
+  // e spans the null space of F^T: the right singular vector of F^T with the least value.
+  const Eigen::JacobiSVD<Eigen::Matrix3d> svd(F.transpose(), Eigen::ComputeFullV);
+  const Eigen::Vector3d e = svd.matrixV().col(2);
+  // Beyond ~1e9 px the bearings of image points no longer differ in double precision.
+  parallel_ = std::abs(e.z()) < 1e-9 * e.head<2>().norm();
+  if (parallel_)
+    normal_ = Eigen::Vector2d(-e.y(), e.x()).normalized();
+  else
+    epipole_ = e.head<2>() / e.z();
+}
+
+void EpipolarIndex::build(const std::vector<Eigen::Vector2d>& points_b) {
+  points_ = &points_b;
+  const size_t n = points_b.size();
+  std::vector<double> key(n);
+  min_radius_ = std::numeric_limits<double>::infinity();
+  for (size_t j = 0; j < n; ++j) {
+    if (parallel_) {
+      key[j] = normal_.dot(points_b[j]);
+    } else {
+      const Eigen::Vector2d d = points_b[j] - epipole_;
+      key[j] = std::atan2(d.y(), d.x());
+      min_radius_ = std::min(min_radius_, d.norm());
+    }
+  }
+  order_.resize(n);
+  for (size_t j = 0; j < n; ++j) order_[j] = static_cast<int>(j);
+  std::sort(order_.begin(), order_.end(), [&](int a, int b) { return key[size_t(a)] < key[size_t(b)]; });
+  keys_.resize(n);
+  for (size_t k = 0; k < n; ++k) keys_[k] = key[size_t(order_[k])];
+}
+
+void EpipolarIndex::append_range(double lo, double hi, std::vector<int>& out) const {
+  const auto first = std::lower_bound(keys_.begin(), keys_.end(), lo);
+  const auto last = std::upper_bound(first, keys_.end(), hi);
+  for (auto it = first; it != last; ++it) out.push_back(order_[size_t(it - keys_.begin())]);
+}
+
+void EpipolarIndex::near_line(const Eigen::Vector2d& x_a, double max_px, std::vector<int>& out) const {
+  if (!points_ || keys_.empty()) return;
+  const Eigen::Vector3d l = F_ * Eigen::Vector3d(x_a.x(), x_a.y(), 1.0);
+  const double ln = l.head<2>().norm();
+  if (ln < 1e-12) return;
+  const size_t begin = out.size();
+  // Candidates by key with a margin for rounding (the line through e only to ~1e-12), then the
+  // exact test.
+  constexpr double kMarginPx = 0.5;
+  if (parallel_) {
+    // Points on the line: l_xy . x = -l_z, and l_xy is +-normal_ * ln.
+    const double s0 = -l.z() / ln * (normal_.dot(l.head<2>()) >= 0 ? 1.0 : -1.0);
+    append_range(s0 - max_px - kMarginPx, s0 + max_px + kMarginPx, out);
+  } else {
+    const double reach = max_px + kMarginPx;
+    if (reach >= min_radius_) {
+      append_range(-M_PI - 1.0, M_PI + 1.0, out);
+    } else {
+      const double half = std::asin(reach / min_radius_);
+      const double psi = std::atan2(-l.x(), l.y());  // the line's direction (l_y, -l_x)
+      for (const double centre : {psi, psi > 0 ? psi - M_PI : psi + M_PI}) {
+        const double lo = centre - half, hi = centre + half;
+        append_range(std::max(lo, -M_PI), std::min(hi, M_PI), out);
+        if (lo < -M_PI) append_range(lo + 2 * M_PI, M_PI, out);
+        if (hi > M_PI) append_range(-M_PI, hi - 2 * M_PI, out);
+      }
+    }
+  }
+  const double lim = max_px * ln;
+  const auto kept = std::remove_if(out.begin() + long(begin), out.end(), [&](int j) {
+    const auto& xb = (*points_)[size_t(j)];
+    return std::abs(l.x() * xb.x() + l.y() * xb.y() + l.z()) > lim;
+  });
+  out.erase(kept, out.end());
+  std::sort(out.begin() + long(begin), out.end());
+  out.erase(std::unique(out.begin() + long(begin), out.end()), out.end());
 }
 
 double epipolar_distance_px(const Eigen::Matrix3d& F, const Eigen::Vector2d& xa,

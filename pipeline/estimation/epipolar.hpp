@@ -2,6 +2,7 @@
 #pragma once
 
 #include <Eigen/Core>
+#include <vector>
 
 #include "pipeline/core/camera.hpp"
 
@@ -34,6 +35,37 @@ struct EpipolarFilter {
   bool operator()(const Eigen::Vector2d& xa, const Eigen::Vector2d& xb) const {
     return passes_epipolar(F, xa, xb, max_px);
   }
+};
+
+// The points of camera b ordered by the epipolar line they lie on, so that the points near one
+// line are found without testing every point (cross-view matching tested all na x nb pairs:
+// 0.5 s per pet4 frame set at 6000 features per image). Every epipolar line in b passes through
+// b's epipole e (F^T e = 0), so a point's line is its bearing from e; a point r px from e lies
+// within d px of the line of bearing psi only if its bearing is within asin(d / r) of psi or
+// psi + pi. With e at infinity (parallel views) the lines are parallel and a point's line is its
+// offset across them.
+class EpipolarIndex {
+ public:
+  EpipolarIndex() = default;
+  explicit EpipolarIndex(const Eigen::Matrix3d& F);
+
+  // Orders these points of b (ideal pixels); they must outlive the queries.
+  void build(const std::vector<Eigen::Vector2d>& points_b);
+  // Appends to `out`, in increasing index order, exactly the points whose distance to the
+  // epipolar line F x_a in b is at most max_px (the one-sided test |l . x_b| <= max_px |l_xy|).
+  void near_line(const Eigen::Vector2d& x_a, double max_px, std::vector<int>& out) const;
+
+ private:
+  void append_range(double lo, double hi, std::vector<int>& out) const;
+
+  Eigen::Matrix3d F_ = Eigen::Matrix3d::Zero();
+  Eigen::Vector2d epipole_ = Eigen::Vector2d::Zero();  // finite epipole (px)
+  Eigen::Vector2d normal_ = Eigen::Vector2d::Zero();   // parallel lines: their unit normal
+  bool parallel_ = false;
+  const std::vector<Eigen::Vector2d>* points_ = nullptr;
+  std::vector<double> keys_;  // sorted bearings (rad) or offsets (px)
+  std::vector<int> order_;    // point index per sorted key
+  double min_radius_ = 0;     // closest point to the finite epipole (px)
 };
 
 struct ViewOverlapOptions {

@@ -1,5 +1,8 @@
-// Epipolar filter on synthetic rigs: true matches pass, a 3 px perpendicular shift fails.
+// Epipolar filter on synthetic rigs: true matches pass, a 3 px perpendicular shift fails; the
+// epipolar index finds exactly the points a full scan finds.
 #include <gtest/gtest.h>
+
+#include <random>
 
 #include "pipeline/estimation/epipolar.hpp"
 #include "synthetic_rig.hpp"
@@ -81,6 +84,61 @@ TEST(Epipolar, ViewOverlap) {
   const ViewOverlap p = view_overlap(pet.rig.cameras[0], far);
   EXPECT_FALSE(p.overlap);
   EXPECT_NEAR(p.axis_angle_deg, 0.0, 1e-6);
+}
+
+// EpipolarIndex::near_line against testing every point: the same indices, in order, for points
+// spread over (and a little beyond) a width x height image, some on the lines themselves.
+void expect_index_matches_full_scan(const Eigen::Matrix3d& F, double max_px, int width, int height) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> ux(-20, width + 20), uy(-20, height + 20);
+  std::vector<Eigen::Vector2d> b(4000);
+  for (auto& p : b) p = {ux(rng), uy(rng)};
+  std::vector<Eigen::Vector2d> queries(300);
+  for (auto& q : queries) q = {ux(rng), uy(rng)};
+  // Points exactly on and just inside / outside the limit of some query lines.
+  for (int k = 0; k < 50; ++k) {
+    const Eigen::Vector3d l = F * Eigen::Vector3d(queries[size_t(k)].x(), queries[size_t(k)].y(), 1.0);
+    const Eigen::Vector2d n = l.head<2>() / l.head<2>().norm();
+    const Eigen::Vector2d on = -l.z() / l.head<2>().norm() * n + Eigen::Vector2d(-n.y(), n.x()) * ux(rng);
+    for (const double d : {0.0, 0.999 * max_px, -0.999 * max_px, 1.001 * max_px}) b.push_back(on + d * n);
+  }
+  EpipolarIndex index(F);
+  index.build(b);
+  size_t found = 0;
+  for (const auto& q : queries) {
+    const Eigen::Vector3d l = F * Eigen::Vector3d(q.x(), q.y(), 1.0);
+    const double lim = max_px * l.head<2>().norm();
+    std::vector<int> expected;
+    for (size_t j = 0; j < b.size(); ++j)
+      if (std::abs(l.x() * b[j].x() + l.y() * b[j].y() + l.z()) <= lim) expected.push_back(static_cast<int>(j));
+    std::vector<int> got = {-1};  // appended to, not replaced
+    index.near_line(q, max_px, got);
+    ASSERT_EQ(got.front(), -1);
+    got.erase(got.begin());
+    EXPECT_EQ(got, expected);
+    found += expected.size();
+  }
+  EXPECT_GT(found, 300u);  // the lines cross the points: the test compares something
+}
+
+TEST(Epipolar, IndexFindsExactlyThePointsNearALine) {
+  const auto pet = make_pet4_scene(1, 8);
+  const auto mri = make_mri2_scene(1, 9);
+  // Converging pairs: the epipole far outside the image (pet4: 12 deg) or nearer (mri2: 37 deg),
+  // and a pet4 pair on opposite sides of the face.
+  for (const auto& [s, a, b] : {std::tuple{&pet, 0, 1}, std::tuple{&pet, 1, 2}, std::tuple{&mri, 0, 1}}) {
+    const auto& ca = s->rig.cameras[size_t(a)];
+    expect_index_matches_full_scan(fundamental_from_calibration(ca, s->rig.cameras[size_t(b)]), 2.0, ca.width,
+                                   ca.height);
+  }
+  // Parallel, side by side (a rectified stereo rig, EuRoC-like): the epipole at infinity.
+  CameraModel left = mri.rig.cameras[0], right = left;
+  right.T_rig_cam.translation() += left.T_rig_cam.linear() * Eigen::Vector3d(0.11, 0, 0);
+  expect_index_matches_full_scan(fundamental_from_calibration(left, right), 2.0, left.width, left.height);
+  // One camera behind the other on its axis: the epipole inside the image, lines in all directions.
+  CameraModel behind = left;
+  behind.T_rig_cam.translation() -= left.T_rig_cam.linear() * Eigen::Vector3d(0.01, 0.005, 0.2);
+  expect_index_matches_full_scan(fundamental_from_calibration(left, behind), 3.0, left.width, left.height);
 }
 
 }  // namespace
