@@ -127,7 +127,7 @@ pose:
   # place matched keypoints by aligning each landmark's image template from the frame that defined it (less jitter than SIFT positions)
   patch_refinement: true
   # template radius: (2r+1)^2 pixels [px] range [2, 20]
-  patch_radius_px: 7
+  patch_radius_px: 15
   # largest correction of a detected position [px] range [1, 10]
   patch_search_px: 3
   # Gaussian pre-filter before sampling patches (0 = none) [px] range [0, 5]

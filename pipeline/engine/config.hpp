@@ -134,7 +134,14 @@ struct PoseConfig {
   // Photometric refinement of matched keypoints (pipeline/engine/patch_refine.hpp): observations
   // placed by aligning the landmark's template from the frame that defined it.
   bool patch_refinement = true;
-  int patch_radius_px = 7;           // template (2r+1)^2
+  // Template (2r+1)^2. A larger one aligns faint skin with less noise (mri2 template sigma ~0.15
+  // px at r7 against pet4's 0.07). With 6000 features per image, mri2 seeds 41-50 medians
+  // (clinical / translation / rotation steps) 0.158 / 0.221 / 0.262 mm at r7, 0.112 / 0.179 /
+  // 0.159 at r15; pet4 laser with events seeds 6 / 7 / 8 0.204 / 0.383 / 0.275 -> 0.193 / 0.317 /
+  // 0.265 mm (its rigid stretches a little worse, e.g. seed 6 frames 76-100 0.07 -> 0.12 mm);
+  // pet4 clinical seeds 3-5 0.023 / 0.040 / 0.033 -> 0.017 / 0.044 / 0.038. With 2000 features
+  // r15 had made pet4 laser worse (0.42 / 0.72 -> 0.92 / 0.87 mm). The pose stage costs ~4x.
+  int patch_radius_px = 15;
   int patch_search_px = 3;           // largest correction of a SIFT position
   double patch_blur_sigma = 0;       // pre-filter before sampling patches
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation

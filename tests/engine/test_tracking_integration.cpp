@@ -134,11 +134,12 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksByTheirPlac
   // rigid, accurate ones (seeds 6 / 7 at 16: 0.58 / 4.73 mm against 0.42 / 0.63 mm; at 1: 0.50 /
   // 0.74 mm). Not applied while a region is out of the solve, the eyebrow raise is as without it
   // (frames 40-75: 0.87 / 1.45 mm), but the leave-pair transits relocalise on few inliers 3-18 mm
-  // off (1.23 / 1.93 mm).
+  // off (1.23 / 1.93 mm). Those figures were at 7 px templates; at 15 (the default since) the
+  // alignments scatter less and the option gains less: 0.121 mm against 0.144 mm here.
   EngineConfig weighted;
   weighted.pose.placement_uncertainty = 16;
   expect_beats("mri2-bare-rot-placement", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", weighted,
-               EngineConfig{}, 0.3, 0.8);
+               EngineConfig{}, 0.3, 0.9);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
