@@ -55,6 +55,8 @@ void EpipolarIndex::build(const std::vector<Eigen::Vector2d>& points_b) {
       key[j] = std::atan2(d.y(), d.x());
       min_radius_ = std::min(min_radius_, d.norm());
     }
+    // A point without finite coordinates is on no line; NaN keys would also break the sort.
+    if (!std::isfinite(key[j])) key[j] = std::numeric_limits<double>::infinity();
   }
   order_.resize(n);
   for (size_t j = 0; j < n; ++j) order_[j] = static_cast<int>(j);

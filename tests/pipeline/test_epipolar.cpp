@@ -102,6 +102,8 @@ void expect_index_matches_full_scan(const Eigen::Matrix3d& F, double max_px, int
     const Eigen::Vector2d on = -l.z() / l.head<2>().norm() * n + Eigen::Vector2d(-n.y(), n.x()) * ux(rng);
     for (const double d : {0.0, 0.999 * max_px, -0.999 * max_px, 1.001 * max_px}) b.push_back(on + d * n);
   }
+  // A point without finite coordinates (a failed undistortion) is near no line.
+  b.push_back({std::nan(""), 10.0});
   EpipolarIndex index(F);
   index.build(b);
   size_t found = 0;
