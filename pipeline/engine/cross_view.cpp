@@ -15,6 +15,7 @@ CrossViewMatcher::CrossViewMatcher(const Rig& rig, const CrossViewConfig& config
       if (!estimation::view_overlap(rig.cameras[a], rig.cameras[b]).overlap) continue;
       pairs_.emplace_back(static_cast<int>(a), static_cast<int>(b));
       filters_.emplace_back(rig.cameras[a], rig.cameras[b], config.epipolar_px);
+      indices_.emplace_back(filters_.back().F);
     }
   }
   tri_options_.max_reprojection_px = config.max_reprojection_px;
@@ -40,8 +41,9 @@ void CrossViewMatcher::match_pair(size_t pair, const FrameFeatures& a, const Fra
   std::vector<int> arg_b(size_t(nb), -1);
   std::vector<int> claims_b(size_t(nb), 0);  // how many a-features chose this b-feature
 
-  // b's features near each epipolar line, from b's features ordered along the lines.
-  estimation::EpipolarIndex index(F);
+  // b's features near each epipolar line, from b's features ordered along the lines (a copy of
+  // the pair's index: match() is const and keeps no per-frame state).
+  estimation::EpipolarIndex index = indices_[pair];
   index.build(b.ideal_px);
   std::vector<int> near;
   for (int i = 0; i < na; ++i) {

@@ -52,6 +52,7 @@ class CrossViewMatcher {
   std::vector<estimation::PinholeCamera> cameras_;
   std::vector<std::pair<int, int>> pairs_;
   std::vector<estimation::EpipolarFilter> filters_;
+  std::vector<estimation::EpipolarIndex> indices_;  // per pair, its epipole found once; points per frame set
   estimation::TriangulationOptions tri_options_;
 };
 

@@ -46,7 +46,7 @@ struct EpipolarFilter {
 // offset across them.
 class EpipolarIndex {
  public:
-  EpipolarIndex() = default;
+  // Finds b's epipole (once per camera pair: it depends on the calibration only).
   explicit EpipolarIndex(const Eigen::Matrix3d& F);
 
   // Orders these points of b (ideal pixels); they must outlive the queries.
