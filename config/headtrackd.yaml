@@ -124,6 +124,12 @@ pose:
   ransac_iterations: 4000
   # JtJ condition number above which a pose is ill-conditioned range [10, 1e+16]
   max_condition: 100000000
+  # when no descriptor match solves a set (motion blur in a fast turn), register its triangulated points to the map's landmark cloud from the predicted pose (point-to-plane ICP); such a pose is suspect and does not update the map
+  surface_fallback: true
+  # fewest triangulated points within 1.5 mm of the map's surface for a surface pose range [3, 100000]
+  surface_min_inliers: 30
+  # fewest of the points within 10 mm of the map that lie within 1.5 mm of it, for a surface pose range [0, 1]
+  surface_min_inlier_fraction: 0.35
   # place matched keypoints by aligning each landmark's image template from the frame that defined it (less jitter than SIFT positions)
   patch_refinement: true
   # template radius: (2r+1)^2 pixels [px] range [2, 20]

@@ -20,6 +20,7 @@ enum PoseFlag : uint32_t {
   kFlagHighResidual = 1u << 7,
   kFlagNoPrediction = 1u << 8,
   kFlagCameraMissing = 1u << 9,  // at least one camera's image was missing from the frame set
+  kFlagSurfaceOnly = 1u << 10,   // registered by surface geometry alone (pose.surface_fallback)
 };
 
 inline constexpr std::pair<uint32_t, const char*> kPoseFlagNames[] = {
@@ -27,7 +28,8 @@ inline constexpr std::pair<uint32_t, const char*> kPoseFlagNames[] = {
     {kFlagHighVelocity, "high_velocity"}, {kFlagNonRigidSuspected, "non_rigid_suspected"},
     {kFlagJumpRejected, "jump_rejected"}, {kFlagRelocalized, "relocalized"},
     {kFlagReferenceSet, "reference_set"}, {kFlagHighResidual, "high_residual"},
-    {kFlagNoPrediction, "no_prediction"}, {kFlagCameraMissing, "camera_missing"}};
+    {kFlagNoPrediction, "no_prediction"}, {kFlagCameraMissing, "camera_missing"},
+    {kFlagSurfaceOnly, "surface_only"}};
 
 // "insufficient_points|high_velocity", empty when no flag is set.
 inline std::string describe_flags(uint32_t flags) {

@@ -131,6 +131,12 @@ struct PoseConfig {
   // with 10-15 % inliers, for which 400 samples of 3 hold an all-inlier one with p ~ 0.3-0.7.
   int ransac_iterations = 4000;
   double max_condition = 1e8;        // JtJ condition number above: ill-conditioned
+  // Last resort for a set no descriptor match could solve (motion blur in a fast turn): register
+  // its triangulated points to the map's landmark cloud from the predicted pose
+  // (estimation::align_surface); reported suspect, it never updates the map.
+  bool surface_fallback = true;
+  int surface_min_inliers = 30;           // triangulated points on the map's surface at the pose
+  double surface_min_inlier_fraction = 0.35;  // of the points near the map that lie on its surface
   // Photometric refinement of matched keypoints (pipeline/engine/patch_refine.hpp): observations
   // placed by aligning the landmark's template from the frame that defined it.
   bool patch_refinement = true;

@@ -17,6 +17,7 @@
 #include "pipeline/estimation/pose_gate.hpp"
 #include "pipeline/estimation/ransac.hpp"
 #include "pipeline/estimation/robust.hpp"
+#include "pipeline/estimation/surface_icp.hpp"
 
 namespace headtrack {
 namespace {
@@ -695,6 +696,52 @@ std::optional<Eigen::Isometry3d> Tracker::relocalise(const std::vector<FrameFeat
                                                                 : std::optional(last_M_));
   if (!r.ok()) return std::nullopt;
   return r.M;
+}
+
+namespace {
+constexpr double kSurfaceMaxCondition = 1e4;  // of the scaled ICP normal equations
+constexpr double kSurfaceMaxMoveMm = 6;  // from its start, at the map's centre
+}  // namespace
+
+std::optional<Tracker::SurfacePose> Tracker::register_surface(const std::vector<Track>& tracks, int64_t t_ns) const {
+  if (history_.empty() || tracks.empty()) return std::nullopt;
+  std::vector<Eigen::Vector3d> model, data;
+  model.reserve(db_.alive_count());
+  for (const auto& l : db_.landmarks())
+    if (l.alive) model.push_back(l.X_ref);
+  data.reserve(tracks.size());
+  for (const auto& t : tracks) data.push_back(t.X_rig);
+  // Starts along the last velocity, scaled: the sets that need this are those of a fast turn
+  // speeding up or slowing down, where a constant velocity misses by 5-15 mm (pet4 leave-pair).
+  // The start whose registration puts the most points on the map's surface wins.
+  std::vector<Eigen::Isometry3d> starts{history_.back().M};
+  if (history_.size() >= 2) {
+    const History& a = history_[history_.size() - 2];
+    const History& b = history_.back();
+    estimation::PredictorOptions o;
+    o.pivot_rig = b.M * map_centroid_ref_;
+    for (const double k : {0.5, 1.0, 1.5, 2.0}) {
+      const double t = double(b.t_ns) * 1e-9 + k * double(t_ns - b.t_ns) * 1e-9;
+      starts.push_back(estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9, t, o));
+    }
+  }
+  std::optional<SurfacePose> best;
+  for (const auto& start : starts) {
+    const auto r = estimation::align_surface(model, data, start, estimation::SurfaceIcpOptions{});
+    // Accepted only when many of the points near the map lie on it (a pose slid along the skin
+    // or caught on background leaves most of them off the surface) and the surface's shape holds
+    // all six directions (a symmetric patch can turn about its axis unseen; pet4 faces: 3-13).
+    if (!r.converged || r.condition > kSurfaceMaxCondition || r.inliers < config_.pose.surface_min_inliers ||
+        double(r.inliers) < config_.pose.surface_min_inlier_fraction * double(r.candidates))
+      continue;
+    // Far from where it started, the registration has slid along the skin more often than not:
+    // the first set out of a hold (pet4 laser with events, seed 6, set 244), 10 mm from its
+    // start, was 4.7 mm off on the brain, where those within a few mm of theirs are 1.6-2.1 mm.
+    const double moved_mm = (r.M * map_centroid_ref_ - start * map_centroid_ref_).norm() * 1e3;
+    if (moved_mm > kSurfaceMaxMoveMm) continue;
+    if (!best || r.inliers > best->inliers) best = SurfacePose{r.M, start, r.inliers, r.candidates};
+  }
+  return best;
 }
 
 bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const {
@@ -1644,6 +1691,38 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // did not agree, in fast turns).
     flags |= kFlagInsufficientPoints;
     feed_reference_mean(Eigen::Isometry3d::Identity(), false);
+    // Last resort: the surface this set triangulated, registered to the map's (surface_icp.hpp).
+    // Suspect, and gated like any pose; it gives the next set its prediction, never the map.
+    if (config_.pose.surface_fallback && !template_only && gap <= 5) {
+      t0 = Clock::now();
+      const auto surface = register_surface(tracks, t_ns);
+      result.times.pose_ms += ms_since(t0);
+      if (surface) {
+        // The jump gate on its distance from the prediction, not from the last pose: it is only
+        // tried when the head moves faster than the descriptors follow (the transit of a
+        // leave-pair: 19 mm per set at the map's centre, where the per-set limit is 20).
+        const PoseDifference d = pose_difference(surface->M, surface->start);
+        if (d.rotation_deg > config_.pose.jump_max_deg || d.shift_mm > config_.pose.jump_max_mm) {
+          flags |= kFlagJumpRejected;
+          return;
+        }
+        flags |= kFlagSurfaceOnly;  // with insufficient_points (set above): too few matches to solve
+        PoseRecord& r = result.record;
+        r.status = PoseStatus::suspect;
+        r.q = Eigen::Quaterniond(surface->M.linear()).normalized();
+        if (r.q.w() < 0) r.q.coeffs() *= -1;
+        r.t_mm = surface->M.translation() * 1e3;
+        r.landmarks = surface->candidates;
+        r.inliers = surface->inliers;
+        r.rms_px = 0;  // no reprojection solve
+        last_M_ = surface->M;
+        last_good_set_ = decided_sets_;
+        history_.push_back({t_ns, surface->M, false});
+        if (history_.size() > 2) history_.erase(history_.begin());
+        lock.unlock();
+        update_facial_masks(surface->M);
+      }
+    }
     return;
   }
 

@@ -163,6 +163,14 @@ class Tracker {
                     std::vector<std::array<int, 2>>& corr_feature) const;
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
+  // pose.surface_fallback: this set's triangulations registered to the map's landmark cloud
+  // from a constant-velocity prediction (through suspect poses too: it is the last resort, and
+  // its result is checked on the surface), or nothing when they do not lie on the map's surface.
+  struct SurfacePose {
+    Eigen::Isometry3d M, start;  // the registered pose, and the prediction it started from
+    int inliers = 0, candidates = 0;
+  };
+  std::optional<SurfacePose> register_surface(const std::vector<Track>& tracks, int64_t t_ns) const;
   // An observation's weight w (relative to a detector position's) with the landmark's placement
   // variance added to its own (pose.placement_uncertainty).
   double observation_weight(const Landmark& l, double w) const;
