@@ -124,7 +124,7 @@ pose:
   ransac_iterations: 4000
   # JtJ condition number above which a pose is ill-conditioned range [10, 1e+16]
   max_condition: 100000000
-  # when no descriptor match solves a set (motion blur in a fast turn), register its triangulated points to the map's landmark cloud from the predicted pose (point-to-plane ICP); such a pose is suspect and does not update the map
+  # when no descriptor match solves a set (motion blur in a fast turn), register its triangulated points to the map's landmark cloud (point-to-plane ICP from the last pose and from starts along the last velocity, landing within 6 mm of its start); such a pose is suspect (surface_only, 1.6-2.1 mm on the brain in pet4's leave-pair transits) and does not update the map
   surface_fallback: true
   # fewest triangulated points within 1.5 mm of the map's surface for a surface pose range [3, 100000]
   surface_min_inliers: 30

@@ -65,7 +65,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.ransac_threshold_px", &pose.ransac_threshold_px, 0.1, 50, "px", "inlier limit for relocalisation");
   s.add("pose.ransac_iterations", &pose.ransac_iterations, 10, 100000, "", "RANSAC hypotheses for relocalisation");
   s.add("pose.max_condition", &pose.max_condition, 10, 1e16, "", "JtJ condition number above which a pose is ill-conditioned");
-  s.add("pose.surface_fallback", &pose.surface_fallback, "when no descriptor match solves a set (motion blur in a fast turn), register its triangulated points to the map's landmark cloud from the predicted pose (point-to-plane ICP); such a pose is suspect and does not update the map");
+  s.add("pose.surface_fallback", &pose.surface_fallback, "when no descriptor match solves a set (motion blur in a fast turn), register its triangulated points to the map's landmark cloud (point-to-plane ICP from the last pose and from starts along the last velocity, landing within 6 mm of its start); such a pose is suspect (surface_only, 1.6-2.1 mm on the brain in pet4's leave-pair transits) and does not update the map");
   s.add("pose.surface_min_inliers", &pose.surface_min_inliers, 3, 100000, "", "fewest triangulated points within 1.5 mm of the map's surface for a surface pose");
   s.add("pose.surface_min_inlier_fraction", &pose.surface_min_inlier_fraction, 0, 1, "", "fewest of the points within 10 mm of the map that lie within 1.5 mm of it, for a surface pose");
 

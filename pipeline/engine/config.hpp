@@ -132,8 +132,9 @@ struct PoseConfig {
   int ransac_iterations = 4000;
   double max_condition = 1e8;        // JtJ condition number above: ill-conditioned
   // Last resort for a set no descriptor match could solve (motion blur in a fast turn): register
-  // its triangulated points to the map's landmark cloud from the predicted pose
-  // (estimation::align_surface); reported suspect, it never updates the map.
+  // its triangulated points to the map's landmark cloud from starts along the last velocity
+  // (estimation::align_surface, Tracker::register_surface); reported suspect, it never updates
+  // the map.
   bool surface_fallback = true;
   int surface_min_inliers = 30;           // triangulated points on the map's surface at the pose
   double surface_min_inlier_fraction = 0.35;  // of the points near the map that lie on its surface
