@@ -708,7 +708,7 @@ std::optional<Tracker::SurfacePose> Tracker::register_surface(const std::vector<
   std::vector<Eigen::Vector3d> model, data;
   model.reserve(db_.alive_count());
   for (const auto& l : db_.landmarks())
-    if (l.alive) model.push_back(l.X_ref);
+    if (l.alive && l.X_ref.allFinite()) model.push_back(l.X_ref);
   data.reserve(tracks.size());
   for (const auto& t : tracks) data.push_back(t.X_rig);
   // Starts along the last velocity, scaled: the sets that need this are those of a fast turn

@@ -43,7 +43,8 @@ struct SurfaceIcpResult {
 };
 
 // Registers `data` (points in the rig frame) to `model` (points in the map's frame) starting
-// from M0, so that data_i ~ M * model_j for the pairs found. Deterministic.
+// from M0, so that data_i ~ M * model_j for the pairs found. Model points must be finite (they
+// build a k-d tree); non-finite data points are skipped. Deterministic.
 SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span<const Eigen::Vector3d> data,
                                const Eigen::Isometry3d& M0, const SurfaceIcpOptions& options = {});
 
