@@ -42,6 +42,13 @@ double ms_since(Clock::time_point t0) {
 
 // Least-squares point closest to every optical axis; nullopt for (near-)parallel axes, where the
 // views do not converge on a working volume (e.g. a forward-looking stereo rig such as EuRoC's).
+// The record's motion since the reference: q with w >= 0, translation in mm.
+void set_motion(PoseRecord& r, const Eigen::Isometry3d& M) {
+  r.q = Eigen::Quaterniond(M.linear()).normalized();
+  if (r.q.w() < 0) r.q.coeffs() *= -1;
+  r.t_mm = M.translation() * 1e3;
+}
+
 std::optional<Eigen::Vector3d> convergence_point(const Rig& rig) {
   if (rig.cameras.size() < 2) return std::nullopt;
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
@@ -555,12 +562,23 @@ std::optional<Eigen::Isometry3d> Tracker::predict(int64_t t_ns) const {
   // near it agreed on a pose 9.8 mm off, flagged ok (pet4 laser 300 frames with events, seed 7).
   // The last pose then, with the wide window of an unknown velocity.
   if (!velocity_trusted()) return b.M;
+  return extrapolate(double(t_ns) * 1e-9);
+}
+
+Eigen::Isometry3d Tracker::extrapolate(double t_s) const {
   const History& a = history_[history_.size() - 2];
+  const History& b = history_.back();
   // Constant velocity on SE(3), measured at the map's centre (estimation::predict caps it).
   estimation::PredictorOptions o;
   o.pivot_rig = b.M * map_centroid_ref_;
-  return estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9,
-                             double(t_ns) * 1e-9, o);
+  return estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9, t_s, o);
+}
+
+void Tracker::remember_pose(int64_t t_ns, const Eigen::Isometry3d& M, bool ok) {
+  last_M_ = M;
+  last_good_set_ = decided_sets_;
+  history_.push_back({t_ns, M, ok});
+  if (history_.size() > 2) history_.erase(history_.begin());
 }
 
 namespace {
@@ -705,10 +723,10 @@ constexpr double kSurfaceMaxMoveMm = 6;  // from its start, at the map's centre
 
 std::optional<Tracker::SurfacePose> Tracker::register_surface(const std::vector<Track>& tracks, int64_t t_ns) const {
   if (history_.empty() || tracks.empty()) return std::nullopt;
-  std::vector<Eigen::Vector3d> model, data;
-  model.reserve(db_.alive_count());
+  std::vector<Eigen::Vector3d> points, data;
+  points.reserve(db_.alive_count());
   for (const auto& l : db_.landmarks())
-    if (l.alive && l.X_ref.allFinite()) model.push_back(l.X_ref);
+    if (l.alive && l.X_ref.allFinite()) points.push_back(l.X_ref);
   data.reserve(tracks.size());
   for (const auto& t : tracks) data.push_back(t.X_rig);
   // Starts along the last velocity, scaled: the sets that need this are those of a fast turn
@@ -716,18 +734,14 @@ std::optional<Tracker::SurfacePose> Tracker::register_surface(const std::vector<
   // The start whose registration puts the most points on the map's surface wins.
   std::vector<Eigen::Isometry3d> starts{history_.back().M};
   if (history_.size() >= 2) {
-    const History& a = history_[history_.size() - 2];
-    const History& b = history_.back();
-    estimation::PredictorOptions o;
-    o.pivot_rig = b.M * map_centroid_ref_;
-    for (const double k : {0.5, 1.0, 1.5, 2.0}) {
-      const double t = double(b.t_ns) * 1e-9 + k * double(t_ns - b.t_ns) * 1e-9;
-      starts.push_back(estimation::predict(a.M, double(a.t_ns) * 1e-9, b.M, double(b.t_ns) * 1e-9, t, o));
-    }
+    const int64_t t_b = history_.back().t_ns;
+    for (const double k : {0.5, 1.0, 1.5, 2.0})
+      starts.push_back(extrapolate(double(t_b) * 1e-9 + k * double(t_ns - t_b) * 1e-9));
   }
+  estimation::SurfaceModel model(points);  // one tree and one set of normals for every start
   std::optional<SurfacePose> best;
   for (const auto& start : starts) {
-    const auto r = estimation::align_surface(model, data, start, estimation::SurfaceIcpOptions{});
+    const auto r = model.align(data, start);
     // Accepted only when many of the points near the map lie on it (a pose slid along the skin
     // or caught on background leaves most of them off the surface) and the surface's shape holds
     // all six directions (a symmetric patch can turn about its axis unseen; pet4 faces: 3-13).
@@ -737,9 +751,9 @@ std::optional<Tracker::SurfacePose> Tracker::register_surface(const std::vector<
     // Far from where it started, the registration has slid along the skin more often than not:
     // the first set out of a hold (pet4 laser with events, seed 6, set 244), 10 mm from its
     // start, was 4.7 mm off on the brain, where those within a few mm of theirs are 1.6-2.1 mm.
-    const double moved_mm = (r.M * map_centroid_ref_ - start * map_centroid_ref_).norm() * 1e3;
-    if (moved_mm > kSurfaceMaxMoveMm) continue;
-    if (!best || r.inliers > best->inliers) best = SurfacePose{r.M, start, r.inliers, r.candidates};
+    const PoseDifference moved = pose_difference(r.M, start);
+    if (moved.shift_mm > kSurfaceMaxMoveMm) continue;
+    if (!best || r.inliers > best->inliers) best = SurfacePose{r.M, moved, r.inliers, r.candidates};
   }
   return best;
 }
@@ -1128,15 +1142,10 @@ void Tracker::update_normals() {
         }
     if (static_cast<int>(near.size()) < kNormalMinSupport || static_cast<int>(near.size()) <= l.normal_support)
       continue;
-    Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-    for (const auto& X : near) mean += X;
-    mean /= double(near.size());
-    Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-    for (const auto& X : near) cov += (X - mean) * (X - mean).transpose();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
     // A neighbourhood that is not a surface patch (a line of points, a blob) has no normal.
-    if (eig.eigenvalues()(0) > 0.3 * eig.eigenvalues()(1)) continue;
-    l.normal_ref = eig.eigenvectors().col(0).normalized();
+    const auto normal = estimation::plane_normal(near);
+    if (!normal) continue;
+    l.normal_ref = *normal;
     l.normal_support = static_cast<int>(near.size());
   }
 }
@@ -1701,7 +1710,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
         // The jump gate on its distance from the prediction, not from the last pose: it is only
         // tried when the head moves faster than the descriptors follow (the transit of a
         // leave-pair: 19 mm per set at the map's centre, where the per-set limit is 20).
-        const PoseDifference d = pose_difference(surface->M, surface->start);
+        const PoseDifference& d = surface->moved;
         if (d.rotation_deg > config_.pose.jump_max_deg || d.shift_mm > config_.pose.jump_max_mm) {
           flags |= kFlagJumpRejected;
           return;
@@ -1709,16 +1718,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
         flags |= kFlagSurfaceOnly;  // with insufficient_points (set above): too few matches to solve
         PoseRecord& r = result.record;
         r.status = PoseStatus::suspect;
-        r.q = Eigen::Quaterniond(surface->M.linear()).normalized();
-        if (r.q.w() < 0) r.q.coeffs() *= -1;
-        r.t_mm = surface->M.translation() * 1e3;
+        set_motion(r, surface->M);
         r.landmarks = surface->candidates;
         r.inliers = surface->inliers;
         r.rms_px = 0;  // no reprojection solve
-        last_M_ = surface->M;
-        last_good_set_ = decided_sets_;
-        history_.push_back({t_ns, surface->M, false});
-        if (history_.size() > 2) history_.erase(history_.begin());
+        remember_pose(t_ns, surface->M, false);
         lock.unlock();
         update_facial_masks(surface->M);
       }
@@ -1803,18 +1807,13 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   PoseRecord& r = result.record;
   r.status = suspect ? PoseStatus::suspect : PoseStatus::ok;
-  r.q = Eigen::Quaterniond(sol.M.linear()).normalized();
-  if (r.q.w() < 0) r.q.coeffs() *= -1;
-  r.t_mm = sol.M.translation() * 1e3;
+  set_motion(r, sol.M);
   r.landmarks = static_cast<int>(corr.size());
   r.inliers = sol.num_inliers;
   r.rms_px = sol.rms_px;
   result.covariance = sol.covariance;
 
-  last_M_ = sol.M;
-  last_good_set_ = decided_sets_;
-  history_.push_back({t_ns, sol.M, !suspect});
-  if (history_.size() > 2) history_.erase(history_.begin());
+  remember_pose(t_ns, sol.M, !suspect);
 
   // Map update: only from frames whose pose is trusted, so suspect (possibly non-rigid) frames
   // and frames with many outliers neither add nor move landmarks. Nor do relocalised ones: a

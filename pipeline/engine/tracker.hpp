@@ -147,6 +147,10 @@ class Tracker {
   // Whether the last two poses may give the prediction a velocity (both ok).
   bool velocity_trusted() const { return history_.size() >= 2 && history_[0].ok && history_[1].ok; }
   std::optional<Eigen::Isometry3d> predict(int64_t t_ns) const;
+  // The last two poses' velocity carried on to t_s (needs two poses in history_).
+  Eigen::Isometry3d extrapolate(double t_s) const;
+  // A pose given for this set: the last pose, and the next prediction's history.
+  void remember_pose(int64_t t_ns, const Eigen::Isometry3d& M, bool ok);
   // A frame set without keypoints (detector.interval): its pose from template tracking alone
   // around the prediction, of the templates seen since seen_since_frame (track_templates). False
   // when there is no velocity yet or the solve is weak (the caller then detects).
@@ -163,14 +167,6 @@ class Tracker {
                     std::vector<std::array<int, 2>>& corr_feature) const;
   // Matches all features to the whole database (no prediction) and runs PnP-RANSAC.
   std::optional<Eigen::Isometry3d> relocalise(const std::vector<FrameFeatures>& features);
-  // pose.surface_fallback: this set's triangulations registered to the map's landmark cloud
-  // from a constant-velocity prediction (through suspect poses too: it is the last resort, and
-  // its result is checked on the surface), or nothing when they do not lie on the map's surface.
-  struct SurfacePose {
-    Eigen::Isometry3d M, start;  // the registered pose, and the prediction it started from
-    int inliers = 0, candidates = 0;
-  };
-  std::optional<SurfacePose> register_surface(const std::vector<Track>& tracks, int64_t t_ns) const;
   // An observation's weight w (relative to a detector position's) with the landmark's placement
   // variance added to its own (pose.placement_uncertainty).
   double observation_weight(const Landmark& l, double w) const;
@@ -191,6 +187,16 @@ class Tracker {
     double shift_mm = 0;
   };
   PoseDifference pose_difference(const Eigen::Isometry3d& A, const Eigen::Isometry3d& B) const;
+  // pose.surface_fallback: this set's triangulations registered to the map's landmark cloud
+  // from the last pose and starts along the last velocity (through suspect poses too: it is the
+  // last resort, and its result is checked on the surface), or nothing when they do not lie on
+  // the map's surface.
+  struct SurfacePose {
+    Eigen::Isometry3d M;
+    PoseDifference moved;  // from the start it was registered from
+    int inliers = 0, candidates = 0;
+  };
+  std::optional<SurfacePose> register_surface(const std::vector<Track>& tracks, int64_t t_ns) const;
   // Adds a track of this frame (head motion M) to the map at X_ref (the reference frame), with
   // its views' templates.
   void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,

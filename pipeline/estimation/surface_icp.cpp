@@ -1,13 +1,15 @@
 #include "pipeline/estimation/surface_icp.hpp"
 
+#include <Eigen/Cholesky>
 #include <Eigen/Eigenvalues>
-#include <Eigen/LU>
 #include <algorithm>
 #include <cmath>
 #include <cstdint>
 #include <limits>
 #include <nanoflann.hpp>
 #include <utility>
+
+#include "pipeline/estimation/se3.hpp"
 
 namespace headtrack::estimation {
 
@@ -25,56 +27,66 @@ struct CloudAdaptor {
 
 using KdTree = nanoflann::KDTreeSingleIndexAdaptor<nanoflann::L2_Simple_Adaptor<double, CloudAdaptor>, CloudAdaptor, 3, size_t>;
 
-Eigen::Matrix3d skew(const Eigen::Vector3d& a) {
-  Eigen::Matrix3d S;
-  S << 0, -a.z(), a.y(), a.z(), 0, -a.x(), -a.y(), a.x(), 0;
-  return S;
-}
-
-// Unit normal of the model's surface at point i (a plane fit to its neighbours), computed once.
-class ModelNormals {
- public:
-  ModelNormals(const KdTree& tree, std::span<const Eigen::Vector3d> model, const SurfaceIcpOptions& o)
-      : tree_(tree), model_(model), o_(o), state_(model.size(), 0), normal_(model.size(), Eigen::Vector3d::Zero()) {}
-
-  // Zero when the neighbourhood is no surface patch (too few points, a line, a blob).
-  const Eigen::Vector3d& at(size_t i) {
-    if (state_[i] == 0) {
-      state_[i] = 1;
-      std::vector<std::pair<size_t, double>> near;
-      tree_.radiusSearch(model_[i].data(), o_.normal_radius_m * o_.normal_radius_m, near, nanoflann::SearchParams(32, 0, false));
-      if (static_cast<int>(near.size()) >= o_.normal_min_neighbours) {
-        Eigen::Vector3d mean = Eigen::Vector3d::Zero();
-        for (const auto& [j, d2] : near) mean += model_[j];
-        mean /= double(near.size());
-        Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
-        for (const auto& [j, d2] : near) cov += (model_[j] - mean) * (model_[j] - mean).transpose();
-        const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
-        if (eig.eigenvalues()(0) <= 0.3 * eig.eigenvalues()(1)) normal_[i] = eig.eigenvectors().col(0).normalized();
-      }
-    }
-    return normal_[i];
-  }
-
- private:
-  const KdTree& tree_;
-  std::span<const Eigen::Vector3d> model_;
-  const SurfaceIcpOptions& o_;
-  std::vector<std::uint8_t> state_;
-  std::vector<Eigen::Vector3d> normal_;
-};
-
 }  // namespace
 
+std::optional<Eigen::Vector3d> plane_normal(std::span<const Eigen::Vector3d> points) {
+  if (points.empty()) return std::nullopt;
+  Eigen::Vector3d mean = Eigen::Vector3d::Zero();
+  for (const auto& X : points) mean += X;
+  mean /= double(points.size());
+  Eigen::Matrix3d cov = Eigen::Matrix3d::Zero();
+  for (const auto& X : points) cov += (X - mean) * (X - mean).transpose();
+  const Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d> eig(cov);
+  if (eig.eigenvalues()(0) > 0.3 * eig.eigenvalues()(1)) return std::nullopt;
+  return eig.eigenvectors().col(0).normalized();
+}
+
+struct SurfaceModel::Index {
+  CloudAdaptor cloud;
+  KdTree tree;
+  explicit Index(std::span<const Eigen::Vector3d> model)
+      : cloud{model}, tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10)) {
+    tree.buildIndex();
+  }
+};
+
+SurfaceModel::SurfaceModel(std::span<const Eigen::Vector3d> model, const SurfaceIcpOptions& options)
+    : model_(model),
+      options_(options),
+      index_(model.size() >= 3 ? std::make_unique<Index>(model) : nullptr),
+      normal_fitted_(model.size(), 0),
+      normals_(model.size(), Eigen::Vector3d::Zero()) {}
+
+SurfaceModel::~SurfaceModel() = default;
+
+const Eigen::Vector3d& SurfaceModel::normal(size_t i) {
+  if (!normal_fitted_[i]) {
+    normal_fitted_[i] = 1;
+    std::vector<std::pair<size_t, double>> near;
+    index_->tree.radiusSearch(model_[i].data(), options_.normal_radius_m * options_.normal_radius_m, near,
+                              nanoflann::SearchParams(32, 0, false));
+    if (static_cast<int>(near.size()) >= options_.normal_min_neighbours) {
+      std::vector<Eigen::Vector3d> points;
+      points.reserve(near.size());
+      for (const auto& [j, d2] : near) points.push_back(model_[j]);
+      if (const auto n = plane_normal(points)) normals_[i] = *n;
+    }
+  }
+  return normals_[i];
+}
+
 SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span<const Eigen::Vector3d> data,
-                               const Eigen::Isometry3d& M0, const SurfaceIcpOptions& o) {
+                               const Eigen::Isometry3d& M0, const SurfaceIcpOptions& options) {
+  return SurfaceModel(model, options).align(data, M0);
+}
+
+SurfaceIcpResult SurfaceModel::align(std::span<const Eigen::Vector3d> data, const Eigen::Isometry3d& M0) {
+  const SurfaceIcpOptions& o = options_;
+  const auto& model = model_;
   SurfaceIcpResult res;
   res.M = M0;
-  if (model.size() < 3 || data.size() < 3 || o.iterations < 1) return res;
-  CloudAdaptor cloud{model};
-  KdTree tree(3, cloud, nanoflann::KDTreeSingleIndexAdaptorParams(10));
-  tree.buildIndex();
-  ModelNormals normals(tree, model, o);
+  if (!index_ || data.size() < 3 || o.iterations < 1) return res;
+  const KdTree& tree = index_->tree;
 
   // Pairs at M within radius r: (data index, model index).
   std::vector<std::pair<size_t, size_t>> pairs;
@@ -95,7 +107,7 @@ SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span
   // Point-to-plane distance where the model has a normal there, else the point distance.
   const auto residual = [&](const Eigen::Isometry3d& M, size_t i, size_t j) {
     const Eigen::Vector3d d = data[i] - M * model[j];
-    const Eigen::Vector3d& n = normals.at(j);
+    const Eigen::Vector3d& n = normal(j);
     return n.isZero() ? d.norm() : std::abs(n.dot(M.linear().transpose() * d));
   };
 
@@ -111,15 +123,15 @@ SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span
     for (const auto& [i, j] : pairs) c += data[i];
     c /= double(pairs.size());
     double lever2 = 0;
-    Eigen::Matrix<double, 6, 6> H = Eigen::Matrix<double, 6, 6>::Zero();
-    Eigen::Matrix<double, 6, 1> g = Eigen::Matrix<double, 6, 1>::Zero();
+    Matrix6d H = Matrix6d::Zero();
+    Vector6d g = Vector6d::Zero();
     const auto huber = [&](double e) { return std::abs(e) <= o.huber_m ? 1.0 : o.huber_m / std::abs(e); };
     for (const auto& [i, j] : pairs) {
       const Eigen::Vector3d y = M * model[j];
       const Eigen::Vector3d a = y - c;
       lever2 += a.squaredNorm();
       const Eigen::Vector3d d = data[i] - y;  // residual before the update
-      const Eigen::Vector3d& n_model = normals.at(j);
+      const Eigen::Vector3d& n_model = normal(j);
       if (!n_model.isZero()) {
         const Eigen::Vector3d n = M.linear() * n_model;
         const double e = n.dot(d);
@@ -138,14 +150,14 @@ SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span
     }
     // Condition with rotation scaled by the data's extent, so both halves are in metres.
     const double lever = std::sqrt(lever2 / double(pairs.size()));
-    Eigen::Matrix<double, 6, 1> s;
+    Vector6d s;
     s << lever, lever, lever, 1, 1, 1;
-    const Eigen::Matrix<double, 6, 6> Hs = s.asDiagonal().inverse() * H * s.asDiagonal().inverse();
-    const Eigen::SelfAdjointEigenSolver<Eigen::Matrix<double, 6, 6>> eig(Hs);
+    const Matrix6d Hs = s.asDiagonal().inverse() * H * s.asDiagonal().inverse();
+    const Eigen::SelfAdjointEigenSolver<Matrix6d> eig(Hs);
     const double lo = eig.eigenvalues()(0), hi = eig.eigenvalues()(5);
     res.condition = lo > 0 ? hi / lo : std::numeric_limits<double>::infinity();
     if (!(lo > 0) || res.condition > 1e12) return res;
-    const Eigen::Matrix<double, 6, 1> delta = -H.ldlt().solve(g);
+    const Vector6d delta = -H.ldlt().solve(g);
     if (!delta.allFinite()) return res;
     const Eigen::Vector3d w = delta.head<3>(), v = delta.tail<3>();
     const double angle = w.norm();

@@ -9,6 +9,9 @@
 
 #include <Eigen/Core>
 #include <Eigen/Geometry>
+#include <cstdint>
+#include <memory>
+#include <optional>
 #include <span>
 #include <vector>
 
@@ -42,9 +45,36 @@ struct SurfaceIcpResult {
   double condition = 0;     // of the last normal equations (scaled), large = a sliding direction
 };
 
-// Registers `data` (points in the rig frame) to `model` (points in the map's frame) starting
-// from M0, so that data_i ~ M * model_j for the pairs found. Model points must be finite (they
-// build a k-d tree); non-finite data points are skipped. Deterministic.
+// Unit normal of the plane through `points` (their covariance's weakest direction), or nothing
+// when they are no surface patch (a line, a blob: the two weakest spreads within a factor 0.3).
+std::optional<Eigen::Vector3d> plane_normal(std::span<const Eigen::Vector3d> points);
+
+// A model point cloud prepared for registration: its k-d tree, and its normals, fitted where a
+// registration first needs them and kept for the next (the tracker tries several starts).
+class SurfaceModel {
+ public:
+  // The points must be finite (they build the tree) and outlive the model.
+  SurfaceModel(std::span<const Eigen::Vector3d> model, const SurfaceIcpOptions& options = {});
+  ~SurfaceModel();
+  SurfaceModel(const SurfaceModel&) = delete;
+  SurfaceModel& operator=(const SurfaceModel&) = delete;
+
+  // Registers `data` (points in the rig frame) to the model (points in the map's frame) from
+  // M0, so that data_i ~ M * model_j for the pairs found. Non-finite data points are skipped.
+  // Deterministic.
+  SurfaceIcpResult align(std::span<const Eigen::Vector3d> data, const Eigen::Isometry3d& M0);
+
+ private:
+  struct Index;
+  const Eigen::Vector3d& normal(size_t i);  // zero where plane_normal finds none
+  std::span<const Eigen::Vector3d> model_;
+  SurfaceIcpOptions options_;
+  std::unique_ptr<Index> index_;
+  std::vector<std::uint8_t> normal_fitted_;
+  std::vector<Eigen::Vector3d> normals_;
+};
+
+// One registration with a model built for it (SurfaceModel::align).
 SurfaceIcpResult align_surface(std::span<const Eigen::Vector3d> model, std::span<const Eigen::Vector3d> data,
                                const Eigen::Isometry3d& M0, const SurfaceIcpOptions& options = {});
 

@@ -41,6 +41,14 @@ struct Face {
   }
   // Frame sets at 30 Hz from t = 1 s.
   static int64_t t_ns(int frame) { return 1'000'000'000 + frame * 33'333'333LL; }
+  // How far a reported pose puts the cap's centre from where the true motion M_true took it (mm).
+  static double centre_error_mm(const PoseRecord& record, const Eigen::Isometry3d& M_true) {
+    Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
+    M.linear() = record.q.toRotationMatrix();
+    M.translation() = record.t_mm * 1e-3;
+    const Eigen::Vector3d centre(0, 0, 0.15);
+    return (M * centre - M_true * centre).norm() * 1e3;
+  }
   std::vector<FrameFeatures> observe(const Eigen::Isometry3d& M, double brow_mm, std::mt19937& rng,
                                      double noise_px = 0.1, size_t visible = 240) const {
     std::normal_distribution<double> noise(0, noise_px);

@@ -21,15 +21,6 @@ Eigen::Isometry3d motion(int frame) {
 }
 double brow(int frame) { return frame < 10 ? 0.0 : 4.0 * std::min(1.0, (frame - 10) / 20.0); }
 
-// Error of the cap's centre (mm) in a frame's reported pose.
-double centre_error_mm(const PoseRecord& record, int frame) {
-  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
-  M.linear() = record.q.toRotationMatrix();
-  M.translation() = record.t_mm * 1e-3;
-  const Eigen::Vector3d centre(0, 0, 0.15);
-  return (M * centre - motion(frame) * centre).norm() * 1e3;
-}
-
 // Error of the cap's centre per frame (mm); 1e9 for a lost frame. Keypoints carry noise_px of
 // Gaussian noise per coordinate.
 std::vector<double> centre_errors(bool region_rejection, double noise_px = 0.1, int frames = 36) {
@@ -42,7 +33,7 @@ std::vector<double> centre_errors(bool region_rejection, double noise_px = 0.1, 
   for (int frame = 0; frame < frames; ++frame) {
     auto f = face.observe(motion(frame), brow(frame), rng, noise_px);
     const auto r = tracker.track(frame, Face::t_ns(frame), f);
-    errors.push_back(r.record.status == PoseStatus::lost ? 1e9 : centre_error_mm(r.record, frame));
+    errors.push_back(r.record.status == PoseStatus::lost ? 1e9 : Face::centre_error_mm(r.record, motion(frame)));
   }
   return errors;
 }
@@ -101,7 +92,7 @@ TEST(WeakSupport, APoseOnAFewOfTheUsualInliersIsSuspectAndTheNextIsRelocalised) 
     SCOPED_TRACE(frame);
     // Still tracked: ~80 of the usual ~480 inliers, and the pose is right.
     ASSERT_NE(r.record.status, PoseStatus::lost);
-    EXPECT_LT(centre_error_mm(r.record, frame), 0.3);
+    EXPECT_LT(Face::centre_error_mm(r.record, motion(frame)), 0.3);
     EXPECT_LE(r.database_size, map_before);
   }
   // The recent median follows the new view within ~8 sets; until then each set is weak.
@@ -155,7 +146,7 @@ TEST(WeakSupport, AWeakRelocalisationFarFromTheSetsBeforeIsLost) {
     ASSERT_NE(gated[size_t(frame)].record.status, PoseStatus::lost);
     EXPECT_TRUE(gated[size_t(frame)].record.flags & kFlagRelocalized);
     EXPECT_LT(gated[size_t(frame)].record.inliers, 3 * Face::config().pose.min_inliers);
-    EXPECT_LT(centre_error_mm(gated[size_t(frame)].record, frame), 0.5);
+    EXPECT_LT(Face::centre_error_mm(gated[size_t(frame)].record, motion(frame)), 0.5);
   }
   EXPECT_EQ(gated[13].record.status, PoseStatus::lost);
   EXPECT_TRUE(gated[13].record.flags & kFlagJumpRejected);

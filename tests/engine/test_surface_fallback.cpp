@@ -34,14 +34,6 @@ Eigen::Isometry3d motion(int frame) {
   return M;
 }
 
-double centre_error_mm(const PoseRecord& record, int frame) {
-  Eigen::Isometry3d M = Eigen::Isometry3d::Identity();
-  M.linear() = record.q.toRotationMatrix();
-  M.translation() = record.t_mm * 1e-3;
-  const Eigen::Vector3d centre(0, 0, 0.15);
-  return (M * centre - motion(frame) * centre).norm() * 1e3;
-}
-
 // Sets 11-13 "blurred": every point's descriptor replaced by another, the same in both views;
 // there the head is also displaced by away_mm along the view from where the motion takes it.
 std::vector<FrameResult> run(const Face& face, bool fallback, double away_mm = 0) {
@@ -77,14 +69,14 @@ TEST(SurfaceFallback, BlurredSetsAreRegisteredByShapeAndSuspect) {
     const auto& r = with[size_t(frame)];
     ASSERT_EQ(r.record.status, PoseStatus::suspect);
     EXPECT_TRUE(r.record.flags & kFlagSurfaceOnly);
-    EXPECT_LT(centre_error_mm(r.record, frame), 0.5);
+    EXPECT_LT(Face::centre_error_mm(r.record, motion(frame)), 0.5);
     EXPECT_EQ(r.database_size, with[10].database_size);  // nothing added from it
   }
   // Tracked again, and as well, once the descriptors match.
   for (int frame = 15; frame < 20; ++frame) {
     SCOPED_TRACE(frame);
     EXPECT_EQ(with[size_t(frame)].record.status, PoseStatus::ok);
-    EXPECT_LT(centre_error_mm(with[size_t(frame)].record, frame), 0.3);
+    EXPECT_LT(Face::centre_error_mm(with[size_t(frame)].record, motion(frame)), 0.3);
   }
 }
 
