@@ -72,6 +72,16 @@ database:
   keyframe_min_inliers: 200
   # no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap [frames] range [0, 100000000]
   frame_cap: 0
+  # after each map update, refine the poses of the last bundle_window map-updating frame sets and the landmarks they saw together on their reprojection errors (bundle adjustment, the reference pose fixed), so a landmark added at a set's pose error does not keep it
+  bundle_adjustment: true
+  # frame sets whose poses the bundle adjustment refines [frames] range [1, 100]
+  bundle_window: 20
+  # frame sets kept for their observations; older ones than the window are held fixed (the reference is always kept) [frames] range [1, 1000]
+  bundle_kept_sets: 40
+  # Levenberg-Marquardt steps per bundle adjustment range [1, 50]
+  bundle_iterations: 3
+  # the bundle adjustment holds the landmarks of the reference set still: they define the head frame (their templates were cut there); off = they are refined too
+  bundle_hold_reference: true
   # a new map is built again from the mean image of its first this many frame sets while the head holds still in them, and replaced by it when that gives more landmarks (one set's sensor noise stays in the reference otherwise; needs pose.template_tracking); 1 = the first set alone [frames] range [1, 100]
   reference_frames: 3
   # a frame set joins the reference mean while no map landmark moved more than this under its pose [mm] range [0, 10]

@@ -78,6 +78,15 @@ struct DatabaseConfig {
   double max_descriptor_distance = 0.45;  // relative to descriptor norm (SIFT L2 after normalising)
   int max_landmarks = 20000;
   int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks once the map is this many frames old (0 = never)
+  // Bundle adjustment (map_refiner.hpp): after each map update, the poses of the last
+  // bundle_window map-updating sets and the landmarks they saw are refined together on their
+  // reprojection errors, against the fixed reference, so landmarks added at a set's pose error
+  // do not keep it.
+  bool bundle_adjustment = true;
+  int bundle_window = 20;       // sets whose poses are refined
+  int bundle_kept_sets = 40;    // sets kept for their observations (fixed when out of the window)
+  int bundle_iterations = 3;    // Levenberg-Marquardt steps per update
+  bool bundle_hold_reference = true;  // the reference set's landmarks hold still
   // Keyframes (Tracker::is_keyframe): a set adds landmarks only when its pose is this far from
   // every earlier new view; 0 and 0 = every set adds (the default: pet4 laser gets worse).
   double keyframe_rotation_deg = 0;

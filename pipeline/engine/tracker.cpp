@@ -74,7 +74,11 @@ Tracker::Tracker(Rig rig, EngineConfig config)
     : rig_(std::move(rig)),
       config_(std::move(config)),
       cross_view_(rig_, config_.cross_view),
-      cameras_(estimation::make_pinhole_cameras(rig_)) {
+      cameras_(estimation::make_pinhole_cameras(rig_)),
+      refiner_({config_.database.bundle_adjustment, config_.database.bundle_window,
+                config_.database.bundle_kept_sets, config_.database.bundle_iterations,
+                config_.pose.detector_sigma_px, config_.database.bundle_hold_reference},
+               cameras_) {
   const size_t n = rig_.cameras.size();
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
   facial_masks_.resize(n);
@@ -526,6 +530,7 @@ Result<void> Tracker::load_database(const std::filesystem::path& file) {
     });
   std::lock_guard lock(db_mutex_);
   db_ = std::move(*db);
+  refiner_.clear();
   map_origin_frame_ = -1;
   keyframe_poses_.clear();
   reference_sum_.clear();  // a loaded map is its own reference: no mean of this session's sets
@@ -794,6 +799,10 @@ void Tracker::add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
     const int c = t.camera[size_t(v)];
     add_template(db_[size_t(li)], c, features[size_t(c)], t.feature[size_t(v)], M);
     if (Landmark::Template* tp = db_[size_t(li)].template_for(c)) tp->last_frame = frame;
+    // Where later observations place it: its projection here (a template's offset makes its
+    // aligned observations agree with that, not with this keypoint), at a detector's weight.
+    const Eigen::Vector3d p = cameras_[size_t(c)].to_cam(M * X_ref);
+    if (p.z() > 1e-9) refiner_.observe(db_[size_t(li)].id, c, cameras_[size_t(c)].project(p), 1.0);
   }
 }
 
@@ -816,6 +825,7 @@ void Tracker::initialise_map(int64_t frame, const std::vector<FrameFeatures>& fe
     keep = std::move(near_kept);
   }
   if (static_cast<int>(keep.size()) < config_.pose.min_inliers) return;  // stays lost
+  refiner_.begin_set(frame, Eigen::Isometry3d::Identity(), true);
   Eigen::Vector3d sum = Eigen::Vector3d::Zero();
   for (const Track* t : keep) {
     add_landmark(*t, t->X_rig, features, Eigen::Isometry3d::Identity(), frame);
@@ -881,6 +891,7 @@ int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& 
   // would only have fewer to match (measured: pet4 laser 300 frames, seeds 6 / 7, 0.83 / 0.97 mm
   // against 0.42 / 0.63 mm); on the mri2 forehead it gives 82-110 against 48-66.
   LandmarkDatabase old = std::move(db_);
+  MapRefiner old_refiner = refiner_;
   const Eigen::Vector3d old_centroid = map_centroid_ref_;
   const auto old_normals = normals_fitted_for_;
   db_ = LandmarkDatabase(old.dims());
@@ -889,6 +900,7 @@ int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& 
   initialise_map(frame, features, tracks, r);
   if (r.record.status != PoseStatus::ok || db_.alive_count() <= old.alive_count()) {
     db_ = std::move(old);
+    refiner_ = std::move(old_refiner);
     map_centroid_ref_ = old_centroid;
     normals_fitted_for_ = old_normals;
     return 0;
@@ -945,6 +957,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       track_of[size_t(tracks[t].camera[size_t(v)])][size_t(tracks[t].feature[size_t(v)])] =
           static_cast<int>(t);
 
+  refiner_.begin_set(frame, M, false);
   std::vector<uint8_t> track_matched(tracks.size(), 0);
   std::vector<uint8_t> counted(db_.size(), 0);
   for (size_t k = 0; k < corr.size(); ++k) {
@@ -984,6 +997,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
       }
     }
     if (!inliers[k]) continue;
+    refiner_.observe(l.id, c, corr[k].ideal_px, corr[k].weight);
     add_template(l, c, features[size_t(c)], f, M);
     if (Landmark::Template* tp = l.template_for(c)) {
       tp->last_frame = frame;
@@ -1101,6 +1115,9 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
     for (size_t k = 0; k < excess; ++k) db_.remove(score[k].second);
   }
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
+  // Bundle adjustment of the recent sets with this one: its new landmarks and its pose error
+  // leave the map together.
+  refiner_.refine(db_);
   update_normals();
   return added;
 }
@@ -1498,6 +1515,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   map_applied_.wait_for(lock, kMapUpdateWait, [&] { return last_applied_job_frame_ >= last_job_frame_; });
   if (reset_requested_.exchange(false)) {
     db_ = LandmarkDatabase(db_.dims());
+    refiner_.clear();
     map_origin_frame_ = -1;
     keyframe_poses_.clear();
     normals_fitted_for_ = {0, 0};

@@ -24,6 +24,7 @@
 #include "pipeline/engine/cross_view.hpp"
 #include "pipeline/engine/features.hpp"
 #include "pipeline/engine/landmark_db.hpp"
+#include "pipeline/engine/map_refiner.hpp"
 #include "pipeline/engine/patch_refine.hpp"
 #include "pipeline/engine/static_scene.hpp"
 #include "pipeline/estimation/pose_solver.hpp"
@@ -198,7 +199,7 @@ class Tracker {
   };
   std::optional<SurfacePose> register_surface(const std::vector<Track>& tracks, int64_t t_ns) const;
   // Adds a track of this frame (head motion M) to the map at X_ref (the reference frame), with
-  // its views' templates.
+  // its views' templates; the refiner's set begun last gets its defining observations.
   void add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
                     const std::vector<FrameFeatures>& features, const Eigen::Isometry3d& M,
                     int64_t frame, double placement_var_px2 = 0);
@@ -295,6 +296,7 @@ class Tracker {
   EngineConfig config_;
   CrossViewMatcher cross_view_;
   std::vector<estimation::PinholeCamera> cameras_;
+  MapRefiner refiner_;  // bundle adjustment of the map (database.bundle_*); under db_mutex_
   std::vector<std::unique_ptr<FeatureDetector>> detectors_;
   std::vector<cv::Mat> static_masks_;  // strip + mask image per camera
   std::vector<cv::Mat> facial_masks_;  // empty when the facial mask is off

@@ -1,7 +1,7 @@
 # Tests of the pipeline libraries, one line per suite.
 headtrack_test(test_estimation
   SOURCES test_robust.cpp test_epipolar.cpp test_triangulation.cpp test_pose_solver.cpp
-          test_ransac.cpp test_pose_gate.cpp test_surface_icp.cpp
+          test_ransac.cpp test_pose_gate.cpp test_surface_icp.cpp test_bundle_adjustment.cpp
   DEPS headtrack_estimation)
 
 # Micro-benchmark, not a test and not installed: prints the median solve_pose time.
