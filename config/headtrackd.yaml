@@ -72,8 +72,8 @@ database:
   keyframe_min_inliers: 200
   # no new landmarks once a map is this many frames old (f_c), counted from the frame that set its reference or the first one tracked against a loaded map; 0 = never cap [frames] range [0, 100000000]
   frame_cap: 0
-  # after each map update, refine the poses of the last bundle_window map-updating frame sets and the landmarks they saw together on their reprojection errors (bundle adjustment, the reference pose fixed), so a landmark added at a set's pose error does not keep it
-  bundle_adjustment: true
+  # experimental: after each map update, refine the poses of the last bundle_window map-updating frame sets and the landmarks they added together on their reprojection errors (bundle adjustment, the reference set and its landmarks held), so a landmark added at a set's pose error does not keep it (mri2 seeds 41-50 medians clinical / translation / rotation steps 0.112 / 0.179 / 0.159 -> 0.105 / 0.127 / 0.170 mm; off by default: pet4 laser with events seed 7 0.34 -> 0.57 mm, 98.0 -> 97.3 % tracked, in the leave-pair transit; README)
+  bundle_adjustment: false
   # frame sets whose poses the bundle adjustment refines [frames] range [1, 100]
   bundle_window: 20
   # frame sets kept for their observations; older ones than the window are held fixed (the reference is always kept) [frames] range [1, 1000]
@@ -82,6 +82,8 @@ database:
   bundle_iterations: 3
   # the bundle adjustment holds the landmarks of the reference set still: they define the head frame (their templates were cut there); off = they are refined too
   bundle_hold_reference: true
+  # the bundle adjustment moves only the landmarks that the window's frame sets added (while their placement error is young); older ones hold still and anchor the window, so the onset of a facial expression is not bent into the map
+  bundle_young_only: true
   # a new map is built again from the mean image of its first this many frame sets while the head holds still in them, and replaced by it when that gives more landmarks (one set's sensor noise stays in the reference otherwise; needs pose.template_tracking); 1 = the first set alone [frames] range [1, 100]
   reference_frames: 3
   # a frame set joins the reference mean while no map landmark moved more than this under its pose [mm] range [0, 10]

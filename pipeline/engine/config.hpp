@@ -79,14 +79,16 @@ struct DatabaseConfig {
   int max_landmarks = 20000;
   int frame_cap = 0;              // f_c of Kyme 2018 §2.3.4: no new landmarks once the map is this many frames old (0 = never)
   // Bundle adjustment (map_refiner.hpp): after each map update, the poses of the last
-  // bundle_window map-updating sets and the landmarks they saw are refined together on their
-  // reprojection errors, against the fixed reference, so landmarks added at a set's pose error
-  // do not keep it.
-  bool bundle_adjustment = true;
+  // bundle_window map-updating sets and the landmarks they added are refined together on their
+  // reprojection errors, against the held reference, so landmarks added at a set's pose error
+  // do not keep it. Off by default: mri2 gains (translation steps 0.179 -> 0.127 mm median over
+  // seeds 41-50), pet4's leave-pair transits lose (laser with events, seed 7: 0.34 -> 0.57 mm).
+  bool bundle_adjustment = false;  // experimental: pet4's leave-pair transits get worse (README)
   int bundle_window = 20;       // sets whose poses are refined
   int bundle_kept_sets = 40;    // sets kept for their observations (fixed when out of the window)
   int bundle_iterations = 3;    // Levenberg-Marquardt steps per update
   bool bundle_hold_reference = true;  // the reference set's landmarks hold still
+  bool bundle_young_only = true;  // only landmarks the window's sets added move
   // Keyframes (Tracker::is_keyframe): a set adds landmarks only when its pose is this far from
   // every earlier new view; 0 and 0 = every set adds (the default: pet4 laser gets worse).
   double keyframe_rotation_deg = 0;

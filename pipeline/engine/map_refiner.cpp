@@ -16,6 +16,14 @@ void MapRefiner::begin_set(int64_t frame, const Eigen::Isometry3d& M, bool refer
     sets_.erase(oldest);
     --others;
   }
+  // Landmarks added by sets no longer kept are out of any window for good.
+  const auto oldest = std::find_if(sets_.begin(), sets_.end(), [](const Set& s) { return !s.reference; });
+  if (oldest != sets_.end())
+    std::erase_if(added_in_, [&](const auto& entry) { return entry.second < oldest->frame; });
+}
+
+void MapRefiner::added(int64_t landmark_id) {
+  if (options_.enabled && !sets_.empty() && !sets_.back().reference) added_in_[landmark_id] = sets_.back().frame;
 }
 
 void MapRefiner::observe(int64_t landmark_id, int camera, const Eigen::Vector2d& ideal_px, double weight) {
@@ -40,6 +48,9 @@ MapRefinement MapRefiner::refine(LandmarkDatabase& db) {
       in_window[s] = 1;
       ++free_sets;
     }
+  int64_t window_start = sets_.back().frame;
+  for (size_t s = 0; s < sets_.size(); ++s)
+    if (in_window[s]) window_start = std::min(window_start, sets_[s].frame);
   // Its landmarks.
   estimation::BundleProblem problem;
   std::unordered_map<int64_t, int> point_of;
@@ -50,8 +61,14 @@ MapRefinement MapRefiner::refine(LandmarkDatabase& db) {
       const auto it = index.find(o.landmark_id);
       if (it == index.end() || point_of.count(o.landmark_id)) continue;
       point_of.emplace(o.landmark_id, static_cast<int>(problem.points.size()));
-      problem.points.push_back(db[size_t(it->second)].X_ref);
-      problem.fixed_points.push_back(options_.hold_reference && reference_ids_.count(o.landmark_id) ? 1 : 0);
+      const Landmark& l = db[size_t(it->second)];
+      problem.points.push_back(l.X_ref);
+      // Added by a set in the window (a landmark from a loaded map never was).
+      const auto added = added_in_.find(o.landmark_id);
+      const bool young = added != added_in_.end() && added->second >= window_start;
+      const bool held = (options_.hold_reference && reference_ids_.count(o.landmark_id)) ||
+                        (options_.young_only && !young);
+      problem.fixed_points.push_back(held ? 1 : 0);
       point_landmark.push_back(it->second);
     }
   }

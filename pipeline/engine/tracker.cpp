@@ -77,7 +77,8 @@ Tracker::Tracker(Rig rig, EngineConfig config)
       cameras_(estimation::make_pinhole_cameras(rig_)),
       refiner_({config_.database.bundle_adjustment, config_.database.bundle_window,
                 config_.database.bundle_kept_sets, config_.database.bundle_iterations,
-                config_.pose.detector_sigma_px, config_.database.bundle_hold_reference},
+                config_.pose.detector_sigma_px, config_.database.bundle_hold_reference,
+                config_.database.bundle_young_only},
                cameras_) {
   const size_t n = rig_.cameras.size();
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
@@ -795,6 +796,7 @@ void Tracker::add_landmark(const Track& t, const Eigen::Vector3d& X_ref,
   // Seen now at t.X_rig, its static-scene hypothesis; each view's patch becomes its template.
   const int li = db_.add(X_ref, track_descriptors(t, features), static_cast<int>(frame), t.X_rig);
   db_[size_t(li)].placement_var_px2 = placement_var_px2;
+  refiner_.added(db_[size_t(li)].id);
   for (int v = 0; v < t.num_views; ++v) {
     const int c = t.camera[size_t(v)];
     add_template(db_[size_t(li)], c, features[size_t(c)], t.feature[size_t(v)], M);

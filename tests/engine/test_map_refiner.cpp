@@ -37,6 +37,7 @@ struct World {
         if (views.size() < 2) continue;
         const Eigen::Vector3d X_ref = M_est.inverse() * (M_true * scene.X_ref[j]);
         landmark_of[j] = db.add(X_ref, descriptor(), int(frame));
+        refiner.added(db[size_t(landmark_of[j])].id);
       }
       const int64_t id = db[size_t(landmark_of[j])].id;
       for (const auto& [k, px] : views) refiner.observe(id, k, px, 1.0);
@@ -104,6 +105,25 @@ TEST(MapRefiner, DisabledOrAloneChangesNothing) {
   w.add_set(alone, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
   EXPECT_FALSE(alone.refine(w.db).ran);
   for (size_t i = 0; i < before.size(); ++i) EXPECT_EQ(w.db[i].X_ref, before[i]);
+}
+
+TEST(MapRefiner, ALoadedMapHoldsStill) {
+  // A map from an earlier session: no reference set, and none of its landmarks added by a kept
+  // set; the poses are refined against it, the landmarks stay.
+  World w;
+  MapRefiner earlier(options(), w.cameras);
+  w.add_set(earlier, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
+  w.add_set(earlier, 1, turned(w, 0.5), kError * turned(w, 0.5), false);
+  std::vector<Eigen::Vector3d> before;
+  for (const auto& l : w.db.landmarks()) before.push_back(l.X_ref);
+  MapRefiner refiner(options(), w.cameras);  // as after Tracker::load_database
+  w.add_set(refiner, 10, turned(w, 0.6), turned(w, 0.6), false);
+  w.add_set(refiner, 11, turned(w, 0.7), kError * turned(w, 0.7), false);
+  const size_t mapped = before.size();
+  const MapRefinement r = refiner.refine(w.db);
+  ASSERT_TRUE(r.ran);
+  EXPECT_EQ(r.free_sets, 1);  // the oldest kept set holds the gauge
+  for (size_t i = 0; i < mapped; ++i) EXPECT_EQ(w.db[i].X_ref, before[i]);
 }
 
 TEST(MapRefiner, KeepsTheReferenceAndTheNewestSets) {

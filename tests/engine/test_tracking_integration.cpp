@@ -142,6 +142,18 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksByTheirPlac
                EngineConfig{}, 0.3, 0.9);
 }
 
+TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsBundleAdjustTheMap) {
+  // Each landmark added during the steps keeps the pose error of the set that placed it, and the
+  // map drifts along the forehead's weak tilt with them. database.bundle_adjustment refines the
+  // last 20 map-updating sets' poses with the landmarks they added, against the held reference.
+  // Measured over these 24 frames: 0.104 mm against 0.209 mm; seeds 41-50 medians 0.127 / 0.179
+  // mm (translation steps), 0.105 / 0.112 mm (clinical), 0.170 / 0.159 mm (rotation steps).
+  EngineConfig adjusted;
+  adjusted.database.bundle_adjustment = true;
+  expect_beats("mri2-bare-z-bundle", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", adjusted,
+               EngineConfig{}, 0.16, 0.75);
+}
+
 TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
   // The reference map of one frame set keeps that set's sensor noise in every landmark and
   // template for good: 42 landmarks, and frames 1-2, which hold still, read 0.28 / 0.18 mm. Built
