@@ -89,9 +89,10 @@ MapRefinement MapRefiner::refine(LandmarkDatabase& db) {
     problem.fixed.push_back(in_window[s] ? 0 : 1);
     pose_set.push_back(static_cast<int>(s));
   }
-  // A loaded map has no reference set: its oldest kept set holds the gauge instead.
-  if (std::none_of(problem.fixed.begin(), problem.fixed.end(), [](std::uint8_t f) { return f != 0; }))
-    problem.fixed[0] = 1;
+  // Without a reference set and held landmarks (a loaded map with young_only off), the oldest
+  // kept set holds the gauge.
+  const auto any = [](const std::vector<std::uint8_t>& v) { return std::any_of(v.begin(), v.end(), [](std::uint8_t f) { return f != 0; }); };
+  if (!any(problem.fixed) && !any(problem.fixed_points)) problem.fixed[0] = 1;
 
   estimation::BundleOptions bo;
   bo.max_iterations = options_.iterations;

@@ -122,7 +122,7 @@ TEST(MapRefiner, ALoadedMapHoldsStill) {
   const size_t mapped = before.size();
   const MapRefinement r = refiner.refine(w.db);
   ASSERT_TRUE(r.ran);
-  EXPECT_EQ(r.free_sets, 1);  // the oldest kept set holds the gauge
+  EXPECT_EQ(r.free_sets, 2);  // the loaded landmarks hold the gauge
   for (size_t i = 0; i < mapped; ++i) EXPECT_EQ(w.db[i].X_ref, before[i]);
 }
 
