@@ -32,45 +32,41 @@ void MapRefiner::observe(int64_t landmark_id, int camera, const Eigen::Vector2d&
   sets_.back().observations.push_back({landmark_id, ideal_px, static_cast<float>(weight), camera});
 }
 
-MapRefinement MapRefiner::refine(LandmarkDatabase& db) {
+MapRefinement MapRefiner::refine(const std::vector<estimation::PinholeCamera>& cameras, LandmarkDatabase& db) {
   MapRefinement out;
   if (!options_.enabled || sets_.size() < 2 || sets_.back().reference) return out;
-  std::unordered_map<int64_t, int> index;  // alive landmarks by id
-  index.reserve(db.alive_count());
-  for (size_t li = 0; li < db.size(); ++li)
-    if (db[li].alive) index.emplace(db[li].id, static_cast<int>(li));
-
-  // The window: the newest non-reference sets.
+  // The window: the newest non-reference sets, from frame window_start on.
   std::vector<std::uint8_t> in_window(sets_.size(), 0);
   int free_sets = 0;
+  int64_t window_start = sets_.back().frame;
   for (size_t s = sets_.size(); s-- > 0 && free_sets < options_.window;)
     if (!sets_[s].reference) {
       in_window[s] = 1;
       ++free_sets;
+      window_start = sets_[s].frame;
     }
-  int64_t window_start = sets_.back().frame;
+  // Its landmarks, still in the map.
+  std::vector<int64_t> ids;
+  std::unordered_set<int64_t> seen;
   for (size_t s = 0; s < sets_.size(); ++s)
-    if (in_window[s]) window_start = std::min(window_start, sets_[s].frame);
-  // Its landmarks.
+    if (in_window[s])
+      for (const Observation& o : sets_[s].observations)
+        if (seen.insert(o.landmark_id).second) ids.push_back(o.landmark_id);
+  std::vector<int> indices;
+  db.remap(ids, indices);
   estimation::BundleProblem problem;
   std::unordered_map<int64_t, int> point_of;
   std::vector<int> point_landmark;
-  for (size_t s = 0; s < sets_.size(); ++s) {
-    if (!in_window[s]) continue;
-    for (const Observation& o : sets_[s].observations) {
-      const auto it = index.find(o.landmark_id);
-      if (it == index.end() || point_of.count(o.landmark_id)) continue;
-      point_of.emplace(o.landmark_id, static_cast<int>(problem.points.size()));
-      const Landmark& l = db[size_t(it->second)];
-      problem.points.push_back(l.X_ref);
-      // Added by a set in the window (a landmark from a loaded map never was).
-      const auto added = added_in_.find(o.landmark_id);
-      const bool young = added != added_in_.end() && added->second >= window_start;
-      const bool held = (options_.hold_reference && reference_ids_.count(o.landmark_id)) ||
-                        (options_.young_only && !young);
-      problem.fixed_points.push_back(held ? 1 : 0);
-      point_landmark.push_back(it->second);
-    }
+  for (size_t k = 0; k < ids.size(); ++k) {
+    if (indices[k] < 0) continue;  // removed since
+    point_of.emplace(ids[k], static_cast<int>(problem.points.size()));
+    problem.points.push_back(db[size_t(indices[k])].X_ref);
+    // Added by a set in the window (a landmark from a loaded map never was).
+    const auto added = added_in_.find(ids[k]);
+    const bool young = added != added_in_.end() && added->second >= window_start;
+    const bool held = (options_.hold_reference && reference_ids_.count(ids[k])) || (options_.young_only && !young);
+    problem.fixed_points.push_back(held ? 1 : 0);
+    point_landmark.push_back(indices[k]);
   }
   if (problem.points.empty()) return out;
   // Every kept set that saw one of them; those out of the window hold still.
@@ -97,7 +93,7 @@ MapRefinement MapRefiner::refine(LandmarkDatabase& db) {
   estimation::BundleOptions bo;
   bo.max_iterations = options_.iterations;
   bo.sigma_px = options_.sigma_px;
-  const estimation::BundleSummary summary = estimation::bundle_adjust(cameras_, problem, bo);
+  const estimation::BundleSummary summary = estimation::bundle_adjust(cameras, problem, bo);
   if (!summary.ok) return out;
   for (size_t j = 0; j < problem.points.size(); ++j)
     if (!problem.fixed_points[j]) db[size_t(point_landmark[j])].X_ref = problem.points[j];

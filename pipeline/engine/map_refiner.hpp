@@ -47,8 +47,7 @@ struct MapRefinement {
 
 class MapRefiner {
  public:
-  MapRefiner(MapRefinerOptions options, std::vector<estimation::PinholeCamera> cameras)
-      : options_(options), cameras_(std::move(cameras)) {}
+  explicit MapRefiner(MapRefinerOptions options) : options_(options) {}
 
   bool enabled() const { return options_.enabled; }
   void clear() {
@@ -64,8 +63,9 @@ class MapRefiner {
   void observe(int64_t landmark_id, int camera, const Eigen::Vector2d& ideal_px, double weight);
   // Landmark `landmark_id` was added by the set begun last (only such landmarks move, young_only).
   void added(int64_t landmark_id);
-  // Bundle adjustment of the window; moves the landmarks' X_ref in `db` and the kept poses.
-  MapRefinement refine(LandmarkDatabase& db);
+  // Bundle adjustment of the window (the rig's cameras); moves the landmarks' X_ref in `db` and
+  // the kept poses.
+  MapRefinement refine(const std::vector<estimation::PinholeCamera>& cameras, LandmarkDatabase& db);
   size_t kept_sets() const { return sets_.size(); }
 
  private:
@@ -82,7 +82,6 @@ class MapRefiner {
     std::vector<Observation> observations;
   };
   MapRefinerOptions options_;
-  std::vector<estimation::PinholeCamera> cameras_;
   std::deque<Set> sets_;  // oldest first
   std::unordered_set<int64_t> reference_ids_;  // landmarks the reference set defined
   std::unordered_map<int64_t, int64_t> added_in_;  // landmark -> frame of the kept set that added it

@@ -40,8 +40,6 @@ double ms_since(Clock::time_point t0) {
   return std::chrono::duration<double, std::milli>(Clock::now() - t0).count();
 }
 
-// Least-squares point closest to every optical axis; nullopt for (near-)parallel axes, where the
-// views do not converge on a working volume (e.g. a forward-looking stereo rig such as EuRoC's).
 // The record's motion since the reference: q with w >= 0, translation in mm.
 void set_motion(PoseRecord& r, const Eigen::Isometry3d& M) {
   r.q = Eigen::Quaterniond(M.linear()).normalized();
@@ -49,6 +47,8 @@ void set_motion(PoseRecord& r, const Eigen::Isometry3d& M) {
   r.t_mm = M.translation() * 1e3;
 }
 
+// Least-squares point closest to every optical axis; nullopt for (near-)parallel axes, where the
+// views do not converge on a working volume (e.g. a forward-looking stereo rig such as EuRoC's).
 std::optional<Eigen::Vector3d> convergence_point(const Rig& rig) {
   if (rig.cameras.size() < 2) return std::nullopt;
   Eigen::Matrix3d A = Eigen::Matrix3d::Zero();
@@ -78,8 +78,7 @@ Tracker::Tracker(Rig rig, EngineConfig config)
       refiner_({config_.database.bundle_adjustment, config_.database.bundle_window,
                 config_.database.bundle_kept_sets, config_.database.bundle_iterations,
                 config_.pose.detector_sigma_px, config_.database.bundle_hold_reference,
-                config_.database.bundle_young_only},
-               cameras_) {
+                config_.database.bundle_young_only}) {
   const size_t n = rig_.cameras.size();
   for (size_t c = 0; c < n; ++c) detectors_.push_back(make_detector(config_.detector));
   facial_masks_.resize(n);
@@ -1119,7 +1118,7 @@ int Tracker::update_map(int64_t frame, const std::vector<FrameFeatures>& feature
   if (db_.size() > 64 && db_.alive_count() < db_.size() * 3 / 4) db_.compact();
   // Bundle adjustment of the recent sets with this one: its new landmarks and its pose error
   // leave the map together.
-  refiner_.refine(db_);
+  refiner_.refine(cameras_, db_);
   update_normals();
   return added;
 }

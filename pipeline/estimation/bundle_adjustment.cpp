@@ -4,6 +4,7 @@
 #include <algorithm>
 #include <cmath>
 
+#include "pipeline/estimation/robust.hpp"
 #include "pipeline/estimation/se3.hpp"
 
 namespace headtrack::estimation {
@@ -11,7 +12,6 @@ namespace {
 
 using Matrix63 = Eigen::Matrix<double, 6, 3>;
 
-double huber_weight(double r, double k) { return r <= k ? 1.0 : k / r; }
 double huber_cost(double r, double k) { return r <= k ? 0.5 * r * r : k * (r - 0.5 * k); }
 
 struct State {

@@ -87,7 +87,7 @@ struct NormalEquations {
 inline double robust_weight(RobustLoss loss, double k, double r) {
   switch (loss) {
     case RobustLoss::none: return 1.0;
-    case RobustLoss::huber: return r <= k ? 1.0 : k / r;
+    case RobustLoss::huber: return huber_weight(r, k);
     case RobustLoss::cauchy: return 1.0 / (1.0 + (r / k) * (r / k));
   }
   return 1.0;

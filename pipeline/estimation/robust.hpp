@@ -30,6 +30,9 @@ MadStatistics mad_statistics(std::span<const double> values);
 // Modified z-score of every value (Iglewicz & Hoaglin 1993).
 std::vector<double> modified_z_scores(std::span<const double> values);
 
+// Huber IRLS weight of a residual of size r >= 0 at threshold k: 1 inside, k / r outside.
+inline double huber_weight(double r, double k) { return r <= k ? 1.0 : k / r; }
+
 // 1 where the modified z-score exceeds `threshold` (3.5 recommended by Iglewicz & Hoaglin).
 std::vector<std::uint8_t> mad_outliers(std::span<const double> values, double threshold = 3.5);
 

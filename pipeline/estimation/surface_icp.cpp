@@ -1,3 +1,4 @@
+#include "pipeline/estimation/robust.hpp"
 #include "pipeline/estimation/surface_icp.hpp"
 
 #include <Eigen/Cholesky>
@@ -125,7 +126,7 @@ SurfaceIcpResult SurfaceModel::align(std::span<const Eigen::Vector3d> data, cons
     double lever2 = 0;
     Matrix6d H = Matrix6d::Zero();
     Vector6d g = Vector6d::Zero();
-    const auto huber = [&](double e) { return std::abs(e) <= o.huber_m ? 1.0 : o.huber_m / std::abs(e); };
+    const auto huber = [&](double e) { return huber_weight(std::abs(e), o.huber_m); };
     for (const auto& [i, j] : pairs) {
       const Eigen::Vector3d y = M * model[j];
       const Eigen::Vector3d a = y - c;

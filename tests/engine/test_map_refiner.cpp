@@ -62,7 +62,7 @@ const Eigen::Isometry3d kError = motion_about(Eigen::Vector3d(0, 0, 0.09), Eigen
 
 TEST(MapRefiner, TakesASetsPoseErrorBackOutOfItsLandmarks) {
   World w;
-  MapRefiner refiner(options(), w.cameras);
+  MapRefiner refiner(options());
   w.add_set(refiner, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
   std::vector<size_t> reference_points, added_points;
   for (size_t j = 0; j < w.landmark_of.size(); ++j)
@@ -77,7 +77,7 @@ TEST(MapRefiner, TakesASetsPoseErrorBackOutOfItsLandmarks) {
   ASSERT_GT(before, 2e-4);
   w.add_set(refiner, 2, turned(w, 0.75), turned(w, 0.75), false);
   w.add_set(refiner, 3, turned(w, 1.0), kError * turned(w, 1.0), false);
-  const MapRefinement r = refiner.refine(w.db);
+  const MapRefinement r = refiner.refine(w.cameras, w.db);
   ASSERT_TRUE(r.ran);
   EXPECT_EQ(r.free_sets, 3);
   EXPECT_LT(r.final_rms_px, 1e-4);
@@ -93,17 +93,17 @@ TEST(MapRefiner, DisabledOrAloneChangesNothing) {
   World w;
   MapRefinerOptions o = options();
   o.enabled = false;
-  MapRefiner off(o, w.cameras);
+  MapRefiner off(o);
   w.add_set(off, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
   w.add_set(off, 1, turned(w, 1.0), kError * turned(w, 1.0), false);
   std::vector<Eigen::Vector3d> before;
   for (const auto& l : w.db.landmarks()) before.push_back(l.X_ref);
-  EXPECT_FALSE(off.refine(w.db).ran);
+  EXPECT_FALSE(off.refine(w.cameras, w.db).ran);
   EXPECT_EQ(off.kept_sets(), 0u);
   // A reference set alone has nothing to refine.
-  MapRefiner alone(options(), w.cameras);
+  MapRefiner alone(options());
   w.add_set(alone, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
-  EXPECT_FALSE(alone.refine(w.db).ran);
+  EXPECT_FALSE(alone.refine(w.cameras, w.db).ran);
   for (size_t i = 0; i < before.size(); ++i) EXPECT_EQ(w.db[i].X_ref, before[i]);
 }
 
@@ -111,16 +111,16 @@ TEST(MapRefiner, ALoadedMapHoldsStill) {
   // A map from an earlier session: no reference set, and none of its landmarks added by a kept
   // set; the poses are refined against it, the landmarks stay.
   World w;
-  MapRefiner earlier(options(), w.cameras);
+  MapRefiner earlier(options());
   w.add_set(earlier, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
   w.add_set(earlier, 1, turned(w, 0.5), kError * turned(w, 0.5), false);
   std::vector<Eigen::Vector3d> before;
   for (const auto& l : w.db.landmarks()) before.push_back(l.X_ref);
-  MapRefiner refiner(options(), w.cameras);  // as after Tracker::load_database
+  MapRefiner refiner(options());  // as after Tracker::load_database
   w.add_set(refiner, 10, turned(w, 0.6), turned(w, 0.6), false);
   w.add_set(refiner, 11, turned(w, 0.7), kError * turned(w, 0.7), false);
   const size_t mapped = before.size();
-  const MapRefinement r = refiner.refine(w.db);
+  const MapRefinement r = refiner.refine(w.cameras, w.db);
   ASSERT_TRUE(r.ran);
   EXPECT_EQ(r.free_sets, 2);  // the loaded landmarks hold the gauge
   for (size_t i = 0; i < mapped; ++i) EXPECT_EQ(w.db[i].X_ref, before[i]);
@@ -131,11 +131,11 @@ TEST(MapRefiner, KeepsTheReferenceAndTheNewestSets) {
   MapRefinerOptions o = options();
   o.window = 2;
   o.kept_sets = 3;
-  MapRefiner refiner(o, w.cameras);
+  MapRefiner refiner(o);
   w.add_set(refiner, 0, Eigen::Isometry3d::Identity(), Eigen::Isometry3d::Identity(), true);
   for (int k = 1; k <= 6; ++k) w.add_set(refiner, k, turned(w, 0.1 * k), turned(w, 0.1 * k), false);
   EXPECT_EQ(refiner.kept_sets(), 4u);  // the reference and the last three
-  const MapRefinement r = refiner.refine(w.db);
+  const MapRefinement r = refiner.refine(w.cameras, w.db);
   ASSERT_TRUE(r.ran);
   EXPECT_EQ(r.free_sets, 2);
   // A new reference begins a new map.
