@@ -52,6 +52,22 @@ cross_view:
   max_reprojection_px: 1.5
   # smallest triangulation angle [deg] range [0, 90]
   min_angle_deg: 1
+  # guided stereo: a keypoint its descriptor left unmatched is looked for along its epipolar segment in the other view (depth bounded by its triangulated neighbours, template warped by their plane, ZNCC then template alignment), in the sets that build a map (the reference, and its rebuild from the still sets' mean), or never (mri2 seeds 41-50 medians, reference against off: clinical 0.112 -> 0.091 mm, translation steps 0.179 -> 0.131, rotation steps 0.159 -> 0.127; README); needs pose.patch_refinement and pose.template_tracking one of: reference off
+  guided: "reference"
+  # guided stereo: smallest correlation of a found patch range [0, 1]
+  guided_min_zncc: 0.6
+  # guided stereo: how much the correlation peak must exceed any other along the segment (3 px or more away) range [0, 1]
+  guided_peak_margin: 0.1
+  # guided stereo: neighbours within this distance bound the search [px] range [5, 1000]
+  guided_radius_px: 60
+  # guided stereo: nearest triangulated neighbours used (at least 3 needed) range [3, 100]
+  guided_neighbours: 6
+  # guided stereo: searched depth beyond the neighbours' range [mm] range [0, 100]
+  guided_depth_margin_mm: 3
+  # guided stereo: its tracks are kept only when it finds at least this many per track the descriptors matched, both counted in the working volume, i.e. where descriptor matching fails (faint skin: mri2 bare forehead, several per matched track; textured faces: pet4 ~0.2, whose laser run with events forced to take them read 0.26 / 0.52 / 0.24 mm on seeds 6 / 7 / 8 against 0.25 / 0.34 / 0.27 mm with an earlier version of the search, the loss one relocalisation 7 mm off in a leave-pair transit); 0 = always kept range [0, 1000]
+  guided_min_gain: 1
+  # guided stereo: largest predicted uncertainty of the aligned position [px] range [0.01, 5]
+  guided_max_sigma_px: 0.3
 
 database:
   # ratio test for frame-to-database matches range [0.1, 1]

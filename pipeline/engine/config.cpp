@@ -28,6 +28,14 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("cross_view.mutual", &cross_view.mutual, "require mutual best matches between views");
   s.add("cross_view.max_reprojection_px", &cross_view.max_reprojection_px, 0.1, 20, "px", "triangulation reprojection limit");
   s.add("cross_view.min_angle_deg", &cross_view.min_angle_deg, 0, 90, "deg", "smallest triangulation angle");
+  s.add("cross_view.guided", &cross_view.guided, {"reference", "off"}, "guided stereo: a keypoint its descriptor left unmatched is looked for along its epipolar segment in the other view (depth bounded by its triangulated neighbours, template warped by their plane, ZNCC then template alignment), in the sets that build a map (the reference, and its rebuild from the still sets' mean), or never (mri2 seeds 41-50 medians, reference against off: clinical 0.112 -> 0.091 mm, translation steps 0.179 -> 0.131, rotation steps 0.159 -> 0.127; README); needs pose.patch_refinement and pose.template_tracking");
+  s.add("cross_view.guided_min_zncc", &cross_view.guided_min_zncc, 0, 1, "", "guided stereo: smallest correlation of a found patch");
+  s.add("cross_view.guided_peak_margin", &cross_view.guided_peak_margin, 0, 1, "", "guided stereo: how much the correlation peak must exceed any other along the segment (3 px or more away)");
+  s.add("cross_view.guided_radius_px", &cross_view.guided_radius_px, 5, 1000, "px", "guided stereo: neighbours within this distance bound the search");
+  s.add("cross_view.guided_neighbours", &cross_view.guided_neighbours, 3, 100, "", "guided stereo: nearest triangulated neighbours used (at least 3 needed)");
+  s.add("cross_view.guided_depth_margin_mm", &cross_view.guided_depth_margin_mm, 0, 100, "mm", "guided stereo: searched depth beyond the neighbours' range");
+  s.add("cross_view.guided_min_gain", &cross_view.guided_min_gain, 0, 1000, "", "guided stereo: its tracks are kept only when it finds at least this many per track the descriptors matched, both counted in the working volume, i.e. where descriptor matching fails (faint skin: mri2 bare forehead, several per matched track; textured faces: pet4 ~0.2, whose laser run with events forced to take them read 0.26 / 0.52 / 0.24 mm on seeds 6 / 7 / 8 against 0.25 / 0.34 / 0.27 mm with an earlier version of the search, the loss one relocalisation 7 mm off in a leave-pair transit); 0 = always kept");
+  s.add("cross_view.guided_max_sigma_px", &cross_view.guided_max_sigma_px, 0.01, 5, "px", "guided stereo: largest predicted uncertainty of the aligned position");
 
   s.add("database.ratio", &database.ratio, 0.1, 1.0, "", "ratio test for frame-to-database matches");
   s.add("database.search_radius_px", &database.search_radius_px, 1, 500, "px", "guided search radius around predicted projections");

@@ -70,6 +70,16 @@ struct CrossViewConfig {
   bool mutual = true;             // mutual best match
   double max_reprojection_px = 1.5;
   double min_angle_deg = 1.0;     // smallest triangulation angle
+  // Guided stereo (guided_stereo.hpp): unmatched keypoints searched along the epipolar segment,
+  // in the sets that build a map ("reference") or never ("off").
+  std::string guided = "reference";
+  double guided_min_zncc = 0.6;
+  double guided_peak_margin = 0.1;
+  double guided_radius_px = 60;
+  int guided_neighbours = 6;
+  double guided_depth_margin_mm = 3;
+  double guided_max_sigma_px = 0.3;
+  double guided_min_gain = 1.0;  // guided tracks kept only when at least this many per matched one
 };
 
 struct DatabaseConfig {

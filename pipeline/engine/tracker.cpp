@@ -74,6 +74,7 @@ Tracker::Tracker(Rig rig, EngineConfig config)
     : rig_(std::move(rig)),
       config_(std::move(config)),
       cross_view_(rig_, config_.cross_view),
+      guided_stereo_(rig_, config_.cross_view, cross_view_.pairs()),
       cameras_(estimation::make_pinhole_cameras(rig_)),
       refiner_({config_.database.bundle_adjustment, config_.database.bundle_window,
                 config_.database.bundle_kept_sets, config_.database.bundle_iterations,
@@ -300,6 +301,9 @@ constexpr size_t kTemplateTrackGapSets = 2;
 // (then tested afresh). In sets decided, not frame numbers: at camera pace the daemon drops ~15
 // sets behind each detected one, and 30 frame numbers were 2 tests.
 constexpr int64_t kRegionExpirySets = 30;
+// The support-collapse gate judges a set's inliers against the recent sets' median only when
+// that median is at least this: a thin map's counts swing too much to tell a collapse.
+constexpr int kSupportMinTypical = 40;
 // RANSAC hypotheses at most for the static-scene split (separate_static_scene).
 constexpr int kStaticSplitHypotheses = 400;
 }  // namespace
@@ -624,6 +628,13 @@ bool Tracker::track_by_templates(int64_t seen_since_frame, int64_t t_ns, const s
          !sol.ill_conditioned && !sol.insufficient_points;
 }
 
+int Tracker::typical_inliers() const {
+  if (recent_inliers_.size() < 5) return 0;
+  std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
+  std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
+  return recent[recent.size() / 2];
+}
+
 estimation::PoseSolverOptions Tracker::solver_options() const {
   estimation::PoseSolverOptions o;
   o.max_iterations = config_.pose.iterations;
@@ -774,6 +785,10 @@ bool Tracker::in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M
   return d.norm() <= r && d.dot(volume_view_dir_) >= -volume_near_m_;
 }
 
+std::function<bool(const Eigen::Vector3d&)> Tracker::in_reference_volume() const {
+  return [this](const Eigen::Vector3d& X_rig) { return in_volume(X_rig, Eigen::Isometry3d::Identity()); };
+}
+
 namespace {
 // Cell of the map a reference-frame point falls in (non-rigid regions), as one integer.
 int64_t region_key(const Eigen::Vector3d& X, double cell) {
@@ -881,6 +896,7 @@ void Tracker::detect_reference(const std::vector<cv::Mat>& images, std::vector<F
     if (!images[c].empty()) detect_with(*reference_detectors_[c], static_cast<int>(c), images[c], features[c]);
   CrossViewStats stats;
   cross_view_.match(features, tracks, stats);
+  guided_stereo_.densify(features, tracks, patch_geometry_, in_reference_volume());  // a map is built from these
 }
 
 int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& features,
@@ -1450,6 +1466,10 @@ void Tracker::match_views(const std::vector<FrameFeatures>& features, std::vecto
   const auto t0 = Clock::now();
   CrossViewStats cv_stats;
   cross_view_.match(features, tracks, cv_stats);
+  // Guided stereo only for the sets that build a map (estimate_pose, detect_reference): in every
+  // set it cost ~250 ms on mri2 and added ~180 landmarks per set, each with its set's pose
+  // error, until matches crowded out (first version, translation steps seed 41: 0.177 mm and 8
+  // sets suspect, against 0.151 mm and none).
   result.tracks = static_cast<int>(tracks.size());
   result.times.cross_view_ms = ms_since(t0);
 }
@@ -1576,6 +1596,10 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   auto t0 = Clock::now();
   if (db_.alive_count() == 0) {
+    // The map's first landmarks define the head frame: as many as the views allow.
+    guided_stereo_.densify(features, tracks, patch_geometry_, in_reference_volume());
+    result.times.cross_view_ms += ms_since(t0);
+    result.tracks = static_cast<int>(tracks.size());
     t0 = Clock::now();
     initialise_map(frame, features, tracks, result);
     result.times.map_ms = ms_since(t0);
@@ -1640,6 +1664,27 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     if (corr.size() >= 3) {
       estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
       solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
+    }
+    // Weak support around the prediction: the constant velocity may have overshot a head that
+    // stopped (pet4 leave-pair, the set after the transit: predicted 2.8 deg/set on, moved 0.6;
+    // 22 of 65 matches agreed on a pose 4.8 mm off). The head held where it was is the other
+    // hypothesis, and the better supported pose stands. (A wider window around the prediction
+    // as a third one, and both tried when nothing solved, kept a frame 7 mm off and lost one
+    // that relocalisation finds.)
+    const int typical = typical_inliers();
+    if (solved && typical >= kSupportMinTypical && sol.num_inliers < config_.pose.min_support_fraction * typical) {
+      std::vector<estimation::Correspondence> corr_held;
+      std::vector<std::array<int, 2>> corr_feature_held;
+      guided_match(features, last_M_, 3 * config_.database.search_radius_px, corr_held, corr_feature_held);
+      estimation::PoseSolution sol_held;
+      if (corr_held.size() >= 3) {
+        estimation::solve_pose(cameras_, corr_held, last_M_, opts, workspace_, sol_held);
+        if (sol_held.ok() && sol_held.num_inliers > sol.num_inliers) {
+          sol = std::move(sol_held);
+          corr = std::move(corr_held);
+          corr_feature = std::move(corr_feature_held);
+        }
+      }
     }
     result.times.pose_ms += ms_since(t0);
   } else {
@@ -1758,13 +1803,11 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // ~8 frames in any case.
   bool weak_support = false;
   {
-    std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
+    const int typical = typical_inliers();
     recent_inliers_.push_back(sol.num_inliers);
     if (recent_inliers_.size() > 15) recent_inliers_.pop_front();
-    if (recent.size() >= 5) {
-      std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
-      const int typical = recent[recent.size() / 2];
-      weak_support = typical >= 40 && sol.num_inliers < config_.pose.min_support_fraction * typical;
+    if (typical > 0) {
+      weak_support = typical >= kSupportMinTypical && sol.num_inliers < config_.pose.min_support_fraction * typical;
       if (weak_support && 2 * static_inliers(corr, sol.inliers) >= sol.num_inliers) {
         flags |= kFlagInsufficientPoints;
         feed_reference_mean(Eigen::Isometry3d::Identity(), false);

@@ -22,6 +22,7 @@
 #include "pipeline/core/pose_flags.hpp"
 #include "pipeline/engine/config.hpp"
 #include "pipeline/engine/cross_view.hpp"
+#include "pipeline/engine/guided_stereo.hpp"
 #include "pipeline/engine/features.hpp"
 #include "pipeline/engine/landmark_db.hpp"
 #include "pipeline/engine/map_refiner.hpp"
@@ -178,6 +179,8 @@ class Tracker {
   void reset_tracking_locked();
   std::vector<cv::Mat> build_static_masks(const std::vector<double>& strip_px,
                                           const std::string& image_dir) const;
+  // in_volume at the reference pose, for guided stereo's count of a new map's tracks.
+  std::function<bool(const Eigen::Vector3d&)> in_reference_volume() const;
   bool in_volume(const Eigen::Vector3d& X_rig, const Eigen::Isometry3d& M) const;
   // Whether a set at pose M may add landmarks: it is far from every keyframe (database.keyframe_*).
   bool is_keyframe(const Eigen::Isometry3d& M) const;
@@ -291,10 +294,13 @@ class Tracker {
   void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                     const Eigen::Isometry3d& M) const;
   estimation::PoseSolverOptions solver_options() const;
+  // Median inliers of the last solved sets (recent_inliers_), 0 while fewer than 5 are known.
+  int typical_inliers() const;
 
   Rig rig_;
   EngineConfig config_;
   CrossViewMatcher cross_view_;
+  GuidedStereo guided_stereo_;
   std::vector<estimation::PinholeCamera> cameras_;
   MapRefiner refiner_;  // bundle adjustment of the map (database.bundle_*); under db_mutex_
   std::vector<std::unique_ptr<FeatureDetector>> detectors_;

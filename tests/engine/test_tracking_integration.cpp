@@ -135,23 +135,42 @@ TEST(TrackingIntegration, Mri2BareForeheadRotationStepsCountLandmarksByTheirPlac
   // 0.74 mm). Not applied while a region is out of the solve, the eyebrow raise is as without it
   // (frames 40-75: 0.87 / 1.45 mm), but the leave-pair transits relocalise on few inliers 3-18 mm
   // off (1.23 / 1.93 mm). Those figures were at 7 px templates; at 15 (the default since) the
-  // alignments scatter less and the option gains less: 0.121 mm against 0.144 mm here.
-  EngineConfig weighted;
+  // alignments scatter less and the option gains less: 0.121 mm against 0.144 mm here. Both
+  // without guided stereo: the larger reference map it grows leaves the option nothing to gain
+  // (0.099 mm with it against 0.091 mm).
+  EngineConfig unweighted;
+  unweighted.cross_view.guided = "off";
+  EngineConfig weighted = unweighted;
   weighted.pose.placement_uncertainty = 16;
   expect_beats("mri2-bare-rot-placement", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41", weighted,
-               EngineConfig{}, 0.3, 0.9);
+               unweighted, 0.3, 0.9);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsBundleAdjustTheMap) {
   // Each landmark added during the steps keeps the pose error of the set that placed it, and the
   // map drifts along the forehead's weak tilt with them. database.bundle_adjustment refines the
   // last 20 map-updating sets' poses with the landmarks they added, against the held reference.
-  // Measured over these 24 frames: 0.104 mm against 0.209 mm; seeds 41-50 medians 0.127 / 0.179
-  // mm (translation steps), 0.105 / 0.112 mm (clinical), 0.170 / 0.159 mm (rotation steps).
+  // Measured over these 24 frames: 0.104 mm against 0.135 mm (before guided stereo grew the
+  // reference map: 0.104 against 0.209 mm, and seeds 41-50 medians 0.127 / 0.179 mm (translation
+  // steps), 0.105 / 0.112 mm (clinical), 0.170 / 0.159 mm (rotation steps)).
   EngineConfig adjusted;
   adjusted.database.bundle_adjustment = true;
   expect_beats("mri2-bare-z-bundle", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", adjusted,
-               EngineConfig{}, 0.16, 0.75);
+               EngineConfig{}, 0.15, 0.92);
+}
+
+TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsGrowTheReferenceByGuidedStereo) {
+  // On faint skin under noise few SIFT descriptors match across the views (49 landmarks at frame
+  // 0 here, 316 from the same images without noise), so the map that defines the head frame is
+  // thin and grows from sets that each add their pose error. Guided stereo (cross_view.guided)
+  // finds the unmatched keypoints along their epipolar segments when the map is built: 162 at
+  // frame 0. Measured over these 24 frames: 0.135 mm against 0.209 mm; seeds 41-50 medians
+  // 0.131 / 0.179 mm (translation steps), 0.127 / 0.159 mm (rotation steps), 0.091 / 0.112 mm
+  // (clinical, 60 frames).
+  EngineConfig off;
+  off.cross_view.guided = "off";
+  expect_default_beats("mri2-bare-z-guided", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", off, 0.2,
+                       0.85);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
@@ -227,11 +246,15 @@ TEST(TrackingIntegration, Mri2BareForeheadClinicalWeighsTemplatesByTheirMeasured
   // perspective, its own noise), and the most over-trusted ones pull the weakly determined tilt.
   // Capping each template's weight by the scatter it showed in solved frames: measured over these
   // 60 frames 0.095 mm, against 0.116 mm with the predicted precision only (with the reference
-  // from frame 0 alone, before database.reference_frames: 0.104 against 0.195 mm).
-  EngineConfig predicted_only;
+  // from frame 0 alone, before database.reference_frames: 0.104 against 0.195 mm). Both without
+  // guided stereo (0.067 against 0.141 mm): with the reference map it grows, this sequence reads
+  // 0.097 against 0.089 mm.
+  EngineConfig measured;
+  measured.cross_view.guided = "off";
+  EngineConfig predicted_only = measured;
   predicted_only.pose.measured_template_precision = false;
-  expect_default_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", predicted_only, 0.13,
-                       0.9);
+  expect_beats("mri2-bare-clin", "--rig mri2 --motion clinical --frames 60 --seed 1", measured, predicted_only, 0.13,
+               0.9);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadClinicalTracksBetweenDetectionsByTemplates) {
