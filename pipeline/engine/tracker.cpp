@@ -1665,27 +1665,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
       solved = sol.ok() && sol.num_inliers >= config_.pose.min_inliers;
     }
-    // Weak support around the prediction: the constant velocity may have overshot a head that
-    // stopped (pet4 leave-pair, the set after the transit: predicted 2.8 deg/set on, moved 0.6;
-    // 22 of 65 matches agreed on a pose 4.8 mm off). The head held where it was is the other
-    // hypothesis, and the better supported pose stands. (A wider window around the prediction
-    // as a third one, and both tried when nothing solved, kept a frame 7 mm off and lost one
-    // that relocalisation finds.)
-    const int typical = typical_inliers();
-    if (solved && typical >= kSupportMinTypical && sol.num_inliers < config_.pose.min_support_fraction * typical) {
-      std::vector<estimation::Correspondence> corr_held;
-      std::vector<std::array<int, 2>> corr_feature_held;
-      guided_match(features, last_M_, 3 * config_.database.search_radius_px, corr_held, corr_feature_held);
-      estimation::PoseSolution sol_held;
-      if (corr_held.size() >= 3) {
-        estimation::solve_pose(cameras_, corr_held, last_M_, opts, workspace_, sol_held);
-        if (sol_held.ok() && sol_held.num_inliers > sol.num_inliers) {
-          sol = std::move(sol_held);
-          corr = std::move(corr_held);
-          corr_feature = std::move(corr_feature_held);
-        }
-      }
-    }
     result.times.pose_ms += ms_since(t0);
   } else {
     flags |= kFlagNoPrediction;

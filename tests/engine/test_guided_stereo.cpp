@@ -142,6 +142,7 @@ TEST(GuidedStereo, FindsUnmatchedKeypointsOnFaintTextureToSubPixel) {
   Scene s = make_scene();
   ASSERT_GE(s.anchors, 20);
   CrossViewConfig config;
+  config.guided = "reference";
   const GuidedStereo stereo(s.rig, config, {{0, 1}});
   const size_t cam1_before = s.features[1].size();
   const GuidedStereoStats stats = stereo.densify(s.features, s.tracks, s.geometry);

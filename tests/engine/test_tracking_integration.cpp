@@ -154,9 +154,12 @@ TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsBundleAdjustTheMap) {
   // reference map: 0.104 against 0.209 mm, and seeds 41-50 medians 0.127 / 0.179 mm (translation
   // steps), 0.105 / 0.112 mm (clinical), 0.170 / 0.159 mm (rotation steps)).
   EngineConfig adjusted;
+  adjusted.cross_view.guided = "reference";
   adjusted.database.bundle_adjustment = true;
+  EngineConfig guided;
+  guided.cross_view.guided = "reference";
   expect_beats("mri2-bare-z-bundle", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", adjusted,
-               EngineConfig{}, 0.15, 0.92);
+               guided, 0.15, 0.92);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsGrowTheReferenceByGuidedStereo) {
@@ -167,10 +170,12 @@ TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsGrowTheReferenceByGuid
   // frame 0. Measured over these 24 frames: 0.135 mm against 0.209 mm; seeds 41-50 medians
   // 0.131 / 0.179 mm (translation steps), 0.127 / 0.159 mm (rotation steps), 0.091 / 0.112 mm
   // (clinical, 60 frames).
-  EngineConfig off;
-  off.cross_view.guided = "off";
-  expect_default_beats("mri2-bare-z-guided", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", off, 0.2,
-                       0.85);
+  // Opt-in for now: with it on by default two daemon tests missed their start-up and clean-stop
+  // times on the 2-core CI machine (README).
+  EngineConfig guided;
+  guided.cross_view.guided = "reference";
+  expect_beats("mri2-bare-z-guided", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", guided,
+               EngineConfig{}, 0.2, 0.85);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
