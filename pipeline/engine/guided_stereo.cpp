@@ -47,22 +47,8 @@ std::vector<float> strided(const std::vector<float>& templ, int radius, int stri
   return out;
 }
 
-// Zero mean, unit RMS in place; false when flat.
-bool standardise(std::vector<float>& v) {
-  double m = 0;
-  for (float x : v) m += x;
-  m /= double(v.size());
-  double var = 0;
-  for (float x : v) var += (x - m) * (x - m);
-  var /= double(v.size());
-  if (var < 0.25) return false;  // under half a grey level of contrast, as align_template
-  const float inv = static_cast<float>(1.0 / std::sqrt(var)), mf = static_cast<float>(m);
-  for (float& x : v) x = (x - mf) * inv;
-  return true;
-}
-
 double zncc(const std::vector<float>& a, std::vector<float>& b) {
-  if (!standardise(b)) return -1;
+  if (!normalise(b)) return -1;
   double dot = 0;
   for (size_t k = 0; k < a.size(); ++k) dot += double(a[k]) * b[k];
   return dot / double(a.size());
@@ -248,7 +234,7 @@ void GuidedStereo::search_direction(int a, int b, size_t source_count, int phase
     // full extent for uniqueness); the alignment after it uses them all.
     const std::vector<float> raw = template_of(fa.patches.ptr(static_cast<int>(i)), geometry);
     std::vector<float> templ = strided(raw, r, kSearchStride);
-    if (!standardise(templ)) continue;
+    if (!normalise(templ)) continue;
     std::vector<double> score(size_t(samples), -1);
     std::vector<Eigen::Vector2d> centre(static_cast<size_t>(samples), Eigen::Vector2d::Zero());
     for (int k = 0; k < samples; ++k) {

@@ -66,9 +66,6 @@ std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& g)
   return t;
 }
 
-namespace {
-
-// Normalises v in place to zero mean, unit RMS; false when it is flat.
 bool normalise(std::vector<float>& v) {
   double mean = 0;
   for (float x : v) mean += x;
@@ -82,7 +79,6 @@ bool normalise(std::vector<float>& v) {
   return true;
 }
 
-}  // namespace
 
 PatchAlignment align_template(const float* templ, const uint8_t* patch, const PatchGeometry& g,
                               double min_zncc, double max_sigma_px) {

@@ -37,6 +37,10 @@ void extract_patches(const cv::Mat& gray, const std::vector<cv::Point2f>& points
 void extract_warped_patch(const cv::Mat& gray, const Eigen::Vector2d& centre, const Eigen::Matrix2d& A,
                           const PatchGeometry& geometry, uint8_t* out);
 
+// Normalises v in place to zero mean, unit RMS; false when it is flat (under half a grey level
+// of contrast).
+bool normalise(std::vector<float>& v);
+
 // The centre template (template_size^2 bytes) of a patch row.
 std::vector<float> template_of(const uint8_t* patch_row, const PatchGeometry& geometry);
 
