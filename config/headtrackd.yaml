@@ -52,8 +52,8 @@ cross_view:
   max_reprojection_px: 1.5
   # smallest triangulation angle [deg] range [0, 90]
   min_angle_deg: 1
-  # guided stereo: a keypoint its descriptor left unmatched is looked for along its epipolar segment in the other view (depth bounded by its triangulated neighbours, template warped by their plane, ZNCC then template alignment), in the sets that build a map (the reference, and its rebuild from the still sets' mean), or never (mri2 seeds 41-50 medians, reference against off: clinical 0.112 -> 0.091 mm, translation steps 0.179 -> 0.131, rotation steps 0.159 -> 0.127; off by default while two daemon tests miss their start-up and clean-stop times with it on the 2-core CI machine; README); needs pose.patch_refinement and pose.template_tracking one of: reference off
-  guided: "off"
+  # guided stereo: a keypoint its descriptor left unmatched is looked for along its epipolar segment in the other view (depth bounded by its triangulated neighbours, template warped by their plane, ZNCC then template alignment), when a map is built (the rebuild from the still sets' mean, even of the first set alone; the first set itself where no mean follows), or never (mri2 seeds 41-50 medians, reference against off: clinical 0.112 -> 0.091 mm, translation steps 0.179 -> 0.126, rotation steps 0.159 -> 0.120); needs pose.patch_refinement and pose.template_tracking one of: reference off
+  guided: "reference"
   # guided stereo: smallest correlation of a found patch range [0, 1]
   guided_min_zncc: 0.6
   # guided stereo: how much the correlation peak must exceed any other along the segment (3 px or more away) range [0, 1]

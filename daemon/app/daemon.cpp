@@ -151,9 +151,9 @@ void Daemon::shutdown() {
     const auto& t = pipeline_->timings();
     const double run_s = std::chrono::duration<double>(Clock::now() - started_).count();
     log_->info("stopped after {:.1f} s: {} frame sets in, {} poses out ({} ok, {} suspect, {} lost, {} heartbeats), "
-               "{} skipped behind, {} dropped without a slot",
+               "{} skipped behind, {} dropped without a slot, {} abandoned at stop",
                run_s, c.sets_in.load(), c.poses_out.load(), c.ok.load(), c.suspect.load(),
-               c.lost.load(), c.heartbeats.load(), c.dropped_behind.load(), c.dropped_no_slot.load());
+               c.lost.load(), c.heartbeats.load(), c.dropped_behind.load(), c.dropped_no_slot.load(), c.abandoned_at_stop.load());
     log_->info("tracked-frame rate {:.2f}/s; latency mid-exposure -> published p50 {:.1f} ms, p99 {:.1f} ms, max {:.1f} ms; "
                "stage p50 [ms] detect {:.1f}, match {:.1f}, pose {:.1f}, publish {:.3f}, map {:.1f}",
                double(t.latency.count()) / std::max(1e-9, run_s), t.latency.quantile_ms(0.5),

@@ -85,7 +85,9 @@ Result<void> TrackingPipeline::start(CameraDriver& driver) {
 
 void TrackingPipeline::stop() {
   if (!running_.exchange(false)) return;
-  // Phase 1: no more frames, then the end-of-stream marker through every stage.
+  // Phase 1: no more frames, then the end-of-stream marker through every stage, which skip
+  // the sets queued before it (a stopping daemon owes nobody those poses).
+  abandoning_ = true;
   if (driver_) driver_->stop();
   driver_ = nullptr;
   end_of_stream();
@@ -322,6 +324,14 @@ void TrackingPipeline::release_slot(Slot* slot) {
   ++free_slot_count_;
 }
 
+bool TrackingPipeline::abandon(Slot* slot) {
+  if (slot->end_of_stream || !abandoning_.load()) return false;
+  ++counters_.abandoned_at_stop;
+  slot->job.pending = false;
+  release_slot(slot);
+  return true;
+}
+
 // ---- detect ----------------------------------------------------------------------------------
 
 void TrackingPipeline::detect_worker(size_t index) {
@@ -356,6 +366,7 @@ void TrackingPipeline::detect_loop() {
   for (;;) {
     Slot* slot = nullptr;
     if (!to_detect_.pop_wait(slot, 200ms)) continue;
+    if (abandon(slot)) continue;
     // Latest frame wins: skip sets that queued up behind this one (but never the marker).
     Slot* next = nullptr;
     while (!slot->end_of_stream && config_.latest_frame_wins && to_detect_.try_pop(next)) {
@@ -417,6 +428,7 @@ void TrackingPipeline::match_loop() {
   for (;;) {
     Slot* slot = nullptr;
     if (!to_match_.pop_wait(slot, 200ms)) continue;
+    if (abandon(slot)) continue;
     if (!slot->end_of_stream) {
       const int64_t t0 = now_monotonic_ns();
       slot->tracks.clear();
@@ -434,6 +446,7 @@ void TrackingPipeline::pose_loop() {
   for (;;) {
     Slot* slot = nullptr;
     if (!to_pose_.pop_wait(slot, 200ms)) continue;
+    if (abandon(slot)) continue;
     if (config_.fault_stall_after_sets > 0 && ++processed > config_.fault_stall_after_sets) {
       // Fault injection: a stage that stops advancing (the watchdog test). Resumes at stop().
       while (running_) std::this_thread::sleep_for(20ms);

@@ -66,6 +66,7 @@ struct PipelineCounters {
   std::atomic<uint64_t> sets_incomplete{0};   // ... with at least one camera missing
   std::atomic<uint64_t> dropped_no_slot{0};   // frames dropped: every frame-set slot was busy
   std::atomic<uint64_t> dropped_behind{0};    // frame sets skipped by latest-frame-wins
+  std::atomic<uint64_t> abandoned_at_stop{0}; // frame sets stop() left undetected / unposed
   std::atomic<uint64_t> map_updates{0};
   std::atomic<uint64_t> map_skipped{0};       // map ring full: that frame's update was skipped
   std::atomic<uint64_t> poses_out{0};
@@ -87,6 +88,9 @@ class TrackingPipeline final : public FrameSink {
   // Warnings about real-time placement are collected in warnings().
   Result<void> start(CameraDriver& driver);
   // Stops the driver, drains the stages through the end-of-stream marker, joins. Idempotent.
+  // Frame sets still queued for detection, matching or pose are abandoned (counted), not
+  // computed: a stop takes about one stage's work on one set, however far behind the pipeline
+  // is. A replay's own end of stream (no stop()) still processes every set.
   void stop();
   // True once an end of stream (replay finished) travelled through every stage.
   bool finished() const { return finished_.load(); }
@@ -151,6 +155,7 @@ class TrackingPipeline final : public FrameSink {
   void close_slot_locked(Slot* slot);  // completes the set's timing and pushes it to detect
   void release_frames(Slot* slot);     // camera buffers back to the pool
   void release_slot(Slot* slot);       // frames back to the pool, slot back to the free list
+  bool abandon(Slot* slot);            // during stop(): releases a queued set (true) or not
   void publish_pose(Slot* slot, OutputSet* outputs);
   void publish_heartbeat(OutputSet* outputs);
   void send(const PublishedPose& pose, OutputSet* outputs);
@@ -188,6 +193,7 @@ class TrackingPipeline final : public FrameSink {
 
   std::thread detect_thread_, match_thread_, pose_thread_, publish_thread_, map_thread_;
   std::atomic<bool> running_{false};
+  std::atomic<bool> abandoning_{false};  // set by stop(): queued sets are released, not computed
   std::atomic<bool> finished_{false};
   std::mutex finished_mutex_;
   std::condition_variable finished_cv_;

@@ -71,8 +71,8 @@ struct CrossViewConfig {
   double max_reprojection_px = 1.5;
   double min_angle_deg = 1.0;     // smallest triangulation angle
   // Guided stereo (guided_stereo.hpp): unmatched keypoints searched along the epipolar segment,
-  // in the sets that build a map ("reference") or never ("off", the default for now: README).
-  std::string guided = "off";
+  // in the sets that build a map ("reference", the default) or never ("off").
+  std::string guided = "reference";
   double guided_min_zncc = 0.6;
   double guided_peak_margin = 0.1;
   double guided_radius_px = 60;

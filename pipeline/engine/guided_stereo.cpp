@@ -66,7 +66,7 @@ GuidedStereoStats GuidedStereo::densify(std::vector<FrameFeatures>& features, st
                                         const PatchGeometry& geometry,
                                         const std::function<bool(const Eigen::Vector3d&)>& counts) const {
   GuidedStereoStats stats;
-  if (config_.guided == "off" || tracks.empty() || features.size() != models_.size()) return stats;
+  if (!enabled() || tracks.empty() || features.size() != models_.size()) return stats;
   for (const auto& f : features)
     if (f.skipped || f.image.empty() || f.patches.rows != static_cast<int>(f.size())) return stats;
   const size_t n = features.size();

@@ -54,6 +54,8 @@ class GuidedStereo {
   GuidedStereoStats densify(std::vector<FrameFeatures>& features, std::vector<Track>& tracks,
                             const PatchGeometry& geometry,
                             const std::function<bool(const Eigen::Vector3d&)>& counts = {}) const;
+  // Whether cross_view.guided asks for it at all (densify may still find nothing to do).
+  bool enabled() const { return config_.guided != "off"; }
 
  private:
   struct Anchor {

@@ -875,7 +875,9 @@ void Tracker::average_reference(const std::vector<FrameFeatures>& features, cons
     for (size_t c = 0; c < features.size(); ++c) cv::accumulate(features[c].image, reference_sum_[c]);
     if (++reference_count_ < config_.database.reference_frames) return;
   }
-  if (reference_count_ >= 2) {
+  // From one set alone the mean is that set's image: worth a rebuild only for guided stereo,
+  // which the first set left to it (estimate_pose).
+  if (reference_count_ >= 2 || (reference_count_ == 1 && guided_stereo_.enabled())) {
     sets = reference_count_;
     rebuild.resize(reference_sum_.size());
     for (size_t c = 0; c < reference_sum_.size(); ++c)
@@ -925,8 +927,17 @@ int Tracker::rebuild_reference(int64_t frame, const std::vector<FrameFeatures>& 
   // Each template is the mean of that many sets' patches already: later patches average into it
   // with their due weight (average_template).
   const int frames = std::clamp(sets, 1, config_.pose.template_average_frames);
+  // The daemon applies a rebuild a few sets after the one that asked for it (detecting in the
+  // mean images takes longer than a set): its templates count as seen in the newest set decided,
+  // so the next set continues them. Left at the asking set, they were too old to be tracked, and
+  // the set after the rebuild matched ~1/3 of the map (mri2 clinical at camera pace, guided
+  // stereo off / on: 146 -> 83, 371 -> 111 inliers, against 233 / 717 offline).
+  const int64_t seen = decided_frames_.empty() ? frame : std::max(frame, decided_frames_.back());
   for (size_t li = 0; li < db_.size(); ++li)
-    for (auto& t : db_[li].templates) t.frames = frames;
+    for (auto& t : db_[li].templates) {
+      t.frames = frames;
+      t.last_frame = std::max(t.last_frame, seen);
+    }
   ++map_epoch_;
   keyframe_poses_ = {Eigen::Isometry3d::Identity()};
   return r.new_landmarks;
@@ -1466,8 +1477,8 @@ void Tracker::match_views(const std::vector<FrameFeatures>& features, std::vecto
   const auto t0 = Clock::now();
   CrossViewStats cv_stats;
   cross_view_.match(features, tracks, cv_stats);
-  // Guided stereo only for the sets that build a map (estimate_pose, detect_reference): in every
-  // set it cost ~250 ms on mri2 and added ~180 landmarks per set, each with its set's pose
+  // Guided stereo only where a map is built (detect_reference, estimate_pose's first set): in
+  // every set it cost ~250 ms on mri2 and added ~180 landmarks per set, each with its set's pose
   // error, until matches crowded out (first version, translation steps seed 41: 0.177 mm and 8
   // sets suspect, against 0.151 mm and none).
   result.tracks = static_cast<int>(tracks.size());
@@ -1596,8 +1607,17 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
 
   auto t0 = Clock::now();
   if (db_.alive_count() == 0) {
-    // The map's first landmarks define the head frame: as many as the views allow.
-    guided_stereo_.densify(features, tracks, patch_geometry_, in_reference_volume());
+    // The map's first landmarks define the head frame: as many as the views allow. Where the
+    // reference mean follows (it ends in a rebuild with guided stereo, even from this set alone:
+    // average_reference), guided stereo waits for it, off the pose stage: this set's ~0.2 s
+    // (0.5-0.6 s in the daemon beside detection on 2 cores) delayed the first pose, and the
+    // poses gain nothing from it here (mri2 seeds 41-50 medians without it 0.091 / 0.126 /
+    // 0.120 mm clinical / translation / rotation steps, with it 0.091 / 0.131 / 0.127).
+    const bool mean_follows =
+        config_.database.reference_frames > 1 &&
+        std::all_of(features.begin(), features.end(),
+                    [](const FrameFeatures& f) { return f.image.type() == CV_8U && !f.image.empty(); });
+    if (!mean_follows) guided_stereo_.densify(features, tracks, patch_geometry_, in_reference_volume());
     result.times.cross_view_ms += ms_since(t0);
     result.tracks = static_cast<int>(tracks.size());
     t0 = Clock::now();
@@ -1614,8 +1634,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
       // The reference mean starts with this set (average_reference).
       reference_sum_.clear();
       reference_count_ = 0;
-      if (config_.database.reference_frames > 1 &&
-          std::all_of(features.begin(), features.end(), [](const FrameFeatures& f) { return f.image.type() == CV_8U && !f.image.empty(); })) {
+      if (mean_follows) {
         for (const auto& f : features) {
           reference_sum_.emplace_back();
           f.image.convertTo(reference_sum_.back(), CV_32F);
@@ -1627,7 +1646,8 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     return;
   }
   // This set in the reference mean (a still one at pose M when `still`; any other ends it). A
-  // complete mean, or one ended with two sets or more, rebuilds the map first in this set's job.
+  // complete mean, or one ended with two sets or more (one, with guided stereo), rebuilds the
+  // map first in this set's job.
   const auto feed_reference_mean = [&](const Eigen::Isometry3d& M, bool still) {
     std::vector<cv::Mat> images;
     int sets = 0;

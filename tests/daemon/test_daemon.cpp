@@ -76,6 +76,17 @@ std::string ctl(const std::string& socket, const std::string& command) {
   return out;
 }
 
+// Waits until one of the daemon's notifications contains `text`; false when `timeout` passed.
+bool wait_for_notification(const NotifyListener& notify, const std::string& text, std::chrono::seconds timeout) {
+  const auto end = std::chrono::steady_clock::now() + timeout;
+  for (;;) {
+    for (const auto& m : notify.messages())
+      if (m.text.find(text) != std::string::npos) return true;
+    if (std::chrono::steady_clock::now() >= end) return false;
+    std::this_thread::sleep_for(50ms);
+  }
+}
+
 bool wait_for_socket(const std::string& path, std::chrono::milliseconds timeout) {
   const auto end = std::chrono::steady_clock::now() + timeout;
   while (std::chrono::steady_clock::now() < end) {
@@ -171,6 +182,8 @@ TEST(Daemon, MaxPaceReplayWithDetectionOnEveryFourthFrameSet) {
 // predicted from the last ones and updates the map: when the tracker counted its gaps in frame
 // numbers, every set after the first was relocalised without a prediction and the map never
 // grew (600 frames: 37 poses, 0.84 mm; now ~6 poses/s at ~0.35 mm, tools/bench-daemon.sh).
+// The map's reference rebuild (database.reference_frames) is applied a few sets after the set
+// that asked for it, and the sets after it must go on with the rebuilt map.
 TEST(Daemon, CameraPaceReplayPredictsAcrossDroppedFrameSets) {
   const auto data = test::render_sim("daemon-camera-pace", "--rig mri2 --motion clinical --frames 150 --seed 2");
   ASSERT_FALSE(HasFailure());
@@ -192,6 +205,10 @@ TEST(Daemon, CameraPaceReplayPredictsAcrossDroppedFrameSets) {
     EXPECT_EQ(poses[i].flags & (kFlagRelocalized | kFlagNoPrediction), 0u)
         << "frame set " << poses[i].frame_set << " (after " << poses[i - 1].frame_set << "): flags "
         << poses[i].flags;
+    // The reference rebuild lands a few sets late here; the set after it continues the new
+    // map's templates (before: 371 -> 111 inliers, guided stereo on; 146 -> 83 off).
+    EXPECT_GE(poses[i].inliers * 2, poses[i - 1].inliers)
+        << "frame set " << poses[i].frame_set << " (after " << poses[i - 1].frame_set << ")";
   }
   std::filesystem::remove_all(data.parent_path());
 }
@@ -203,6 +220,8 @@ TEST(Daemon, NotifySequenceReadyBeforeWatchdogStatusAndCleanStop) {
   // 0.5 s, which a busy 2-core machine running another test beside it does not always deliver
   // (mri2 frame sets take ~0.2 s alone).
   DaemonProcess d(run.args, {notify.env(), "WATCHDOG_USEC=2000000"}, run.dir / "log");
+  // 5 s from READY (frames stream), not from the start: loading the replay is not tracking.
+  wait_for_notification(notify, "READY=1", 60s);
   std::this_thread::sleep_for(5s);
   const auto t_term = std::chrono::steady_clock::now();
   d.signal(SIGTERM);
@@ -239,13 +258,7 @@ TEST(Daemon, WatchdogPingsStopWhenThePipelineStalls) {
   NotifyListener notify(run.dir / "notify.sock");
   DaemonProcess d(run.args, {notify.env(), "WATCHDOG_USEC=1000000"}, run.dir / "log");
   // From READY (the first frame set) the pose stage advances 3 sets, then stalls.
-  const auto deadline = std::chrono::steady_clock::now() + 60s;
-  auto has_ready = [&] {
-    for (const auto& m : notify.messages())
-      if (m.text.find("READY=1") != std::string::npos) return true;
-    return false;
-  };
-  while (!has_ready() && std::chrono::steady_clock::now() < deadline) std::this_thread::sleep_for(50ms);
+  wait_for_notification(notify, "READY=1", 60s);
   std::this_thread::sleep_for(5s);
   const auto t_end = std::chrono::steady_clock::now();
   d.signal(SIGTERM);

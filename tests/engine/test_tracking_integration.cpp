@@ -154,28 +154,24 @@ TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsBundleAdjustTheMap) {
   // reference map: 0.104 against 0.209 mm, and seeds 41-50 medians 0.127 / 0.179 mm (translation
   // steps), 0.105 / 0.112 mm (clinical), 0.170 / 0.159 mm (rotation steps)).
   EngineConfig adjusted;
-  adjusted.cross_view.guided = "reference";
   adjusted.database.bundle_adjustment = true;
-  EngineConfig guided;
-  guided.cross_view.guided = "reference";
   expect_beats("mri2-bare-z-bundle", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", adjusted,
-               guided, 0.15, 0.92);
+               EngineConfig{}, 0.15, 0.92);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadTranslationStepsGrowTheReferenceByGuidedStereo) {
   // On faint skin under noise few SIFT descriptors match across the views (49 landmarks at frame
   // 0 here, 316 from the same images without noise), so the map that defines the head frame is
   // thin and grows from sets that each add their pose error. Guided stereo (cross_view.guided)
-  // finds the unmatched keypoints along their epipolar segments when the map is built: 162 at
-  // frame 0. Measured over these 24 frames: 0.135 mm against 0.209 mm; seeds 41-50 medians
-  // 0.131 / 0.179 mm (translation steps), 0.127 / 0.159 mm (rotation steps), 0.091 / 0.112 mm
+  // finds the unmatched keypoints along their epipolar segments when the map is built (here the
+  // rebuild from the mean of frames 0-2; run on frame 0 it gave 162 landmarks against 49).
+  // Measured over these 24 frames: 0.135 mm against 0.209 mm; seeds 41-50 medians
+  // 0.126 / 0.179 mm (translation steps), 0.120 / 0.159 mm (rotation steps), 0.091 / 0.112 mm
   // (clinical, 60 frames).
-  // Opt-in for now: with it on by default two daemon tests missed their start-up and clean-stop
-  // times on the 2-core CI machine (README).
-  EngineConfig guided;
-  guided.cross_view.guided = "reference";
-  expect_beats("mri2-bare-z-guided", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", guided,
-               EngineConfig{}, 0.2, 0.85);
+  EngineConfig off;
+  off.cross_view.guided = "off";
+  expect_default_beats("mri2-bare-z-guided", "--rig mri2 --motion robot-steps-z --frames 24 --seed 41", off, 0.2,
+                       0.85);
 }
 
 TEST(TrackingIntegration, Mri2BareForeheadRotationStepsTakeTheReferenceFromTheStillFirstSets) {
@@ -217,7 +213,7 @@ std::vector<FrameResult> track_sets(Tracker& tracker, const Dataset& dataset, co
 TEST(TrackingIntegration, TheReferenceMeanTakesOnlyStillSets) {
   // Robot steps hold still for frames 0-2, then turn 1 deg (frame 3). The map is built again
   // from the mean of the three still sets, at the same reference pose; a set that moved ends
-  // the mean, and with one set in it the first map stays.
+  // the mean, and with one set in it the first map stays, unless guided stereo is on.
   const auto data = test::render_sim("track-reference-mean", "--rig mri2 --motion robot-steps-rot --frames 24 --seed 41");
   auto dataset = load_dataset(data);
   ASSERT_TRUE(dataset.ok()) << dataset.error().message;
@@ -238,10 +234,23 @@ TEST(TrackingIntegration, TheReferenceMeanTakesOnlyStillSets) {
     EXPECT_EQ(f.count(2), 1u);
   }
   {
-    Tracker tracker(dataset->rig(), EngineConfig{});
+    EngineConfig off;
+    off.cross_view.guided = "off";
+    Tracker tracker(dataset->rig(), off);
     const auto r = track_sets(tracker, *dataset, {0, 3, 4});
     for (const auto& x : r) EXPECT_EQ(x.record.status, PoseStatus::ok);
     EXPECT_EQ(first_frames(tracker).count(0), 1u) << "a set 1 deg away ended the mean: no rebuild";
+  }
+  {
+    // Guided stereo, left by frame 0 to the rebuild, rebuilds from frame 0's images alone.
+    Tracker tracker(dataset->rig(), EngineConfig{});
+    const auto r = track_sets(tracker, *dataset, {0, 3, 4});
+    for (const auto& x : r) EXPECT_EQ(x.record.status, PoseStatus::ok);
+    EXPECT_EQ(tracker.reference_id(), 1u) << "the same reference pose";
+    EXPECT_GT(r[1].new_landmarks, 2 * r[0].new_landmarks) << "guided stereo grew the map";
+    const auto f = first_frames(tracker);
+    EXPECT_EQ(f.count(0), 0u) << "frame 0's map was replaced";
+    EXPECT_EQ(f.count(3), 1u) << "by the rebuild in frame 3's update";
   }
   std::filesystem::remove_all(data.parent_path());
 }
