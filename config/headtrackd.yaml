@@ -180,7 +180,7 @@ pose:
   patch_warp_normal_radius_m: 0.012
   # also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)
   template_tracking: true
-  # templates are tracked only in frames with fewer keypoint matches than this range [0, 1000000]
+  # templates are tracked in frames with fewer keypoint matches than this, or than half the recent sets' inliers (a track the templates carry stays carried) range [0, 1000000]
   template_tracking_below: 200
   # a tracked template is accepted above this correlation range [-1, 1]
   template_tracking_min_zncc: 0.6

@@ -94,7 +94,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_warp_max_rotation_deg", &pose.patch_warp_max_rotation_deg, 0, 90, "deg", "a warped template is used up to this head rotation since it was taken");
   s.add("pose.patch_warp_normal_radius_m", &pose.patch_warp_normal_radius_m, 0.001, 0.1, "m", "the landmarks within this distance give a landmark's surface normal for the warp");
   s.add("pose.template_tracking", &pose.template_tracking, "also observe landmarks no keypoint matched, by aligning their template around the solved pose's projection (needs patch_refinement)");
-  s.add("pose.template_tracking_below", &pose.template_tracking_below, 0, 1000000, "", "templates are tracked only in frames with fewer keypoint matches than this");
+  s.add("pose.template_tracking_below", &pose.template_tracking_below, 0, 1000000, "", "templates are tracked in frames with fewer keypoint matches than this, or than half the recent sets' inliers (a track the templates carry stays carried)");
   s.add("pose.template_tracking_min_zncc", &pose.template_tracking_min_zncc, -1, 1, "", "a tracked template is accepted above this correlation");
   s.add("pose.template_average_frames", &pose.template_average_frames, 1, 10000, "", "a template becomes the running mean of up to this many aligned patches (1 = the first patch only)");
   s.add("pose.template_average_max_deg", &pose.template_average_max_deg, 0, 180, "deg", "patches are averaged into a template while the head is within this rotation of where it was taken");

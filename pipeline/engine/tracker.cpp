@@ -1729,9 +1729,15 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // Template tracking where keypoint matches are sparse (faint bare skin): the landmarks no
     // keypoint matched, found by aligning their templates around the solved pose. On mri2 only
     // ~half of the map's landmarks are re-detected in a frame at the low contrast threshold.
+    // Also where the keypoints give fewer than half the recent sets' inliers: a track the
+    // templates carry stays carried. With guided stereo's larger mri2 map the keypoint matches
+    // reach 200 in some sets, which then solved on ~200 inliers instead of ~800, were taken for a
+    // collapse of support and lost (clinical seed 49: frames 31, 48, 53; 95 % tracked).
     const bool looks_rigid =
         nonrigid_regions_.empty() && outlier_fraction_of() < config_.pose.region_trigger_outlier_fraction;
-    if (corr.size() < size_t(config_.pose.template_tracking_below) && looks_rigid) {
+    const size_t typical = static_cast<size_t>(typical_inliers());
+    const bool sparse = corr.size() < size_t(config_.pose.template_tracking_below) || 2 * corr.size() < typical;
+    if (sparse && looks_rigid) {
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
       estimation::PoseSolution sol3;

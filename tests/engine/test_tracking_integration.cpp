@@ -210,6 +210,28 @@ std::vector<FrameResult> track_sets(Tracker& tracker, const Dataset& dataset, co
   return results;
 }
 
+TEST(TrackingIntegration, Mri2BareForeheadClinicalStaysCarriedByTemplates) {
+  // Tracked templates carry ~3/4 of the bare forehead's ~800 inliers. Where the keypoint matches
+  // alone reach pose.template_tracking_below (200, with guided stereo's larger map), the set is
+  // still template-tracked: a set solved on its ~200 keypoint matches was taken for a collapse of
+  // support and lost (this sequence: frame 31 of 32, ~200 inliers against ~800 in the sets
+  // around it; seeds 41-50 at 60 frames, seed 49 95 % tracked).
+  const auto data = test::render_sim("track-carried-by-templates", "--rig mri2 --motion clinical --frames 32 --seed 49");
+  auto dataset = load_dataset(data);
+  ASSERT_TRUE(dataset.ok()) << dataset.error().message;
+  Tracker tracker(dataset->rig(), EngineConfig{});
+  std::vector<size_t> sets(dataset->frame_sets.size());
+  for (size_t i = 0; i < sets.size(); ++i) sets[i] = i;
+  const auto r = track_sets(tracker, *dataset, sets);
+  for (size_t i = 0; i < r.size(); ++i) {
+    EXPECT_EQ(r[i].record.status, PoseStatus::ok) << "frame set " << i << ", flags " << r[i].record.flags;
+    if (i >= 5) {
+      EXPECT_GE(2 * r[i].record.inliers, r[i - 1].record.inliers) << "frame set " << i;
+    }
+  }
+  std::filesystem::remove_all(data.parent_path());
+}
+
 TEST(TrackingIntegration, TheReferenceMeanTakesOnlyStillSets) {
   // Robot steps hold still for frames 0-2, then turn 1 deg (frame 3). The map is built again
   // from the mean of the three still sets, at the same reference pose; a set that moved ends
