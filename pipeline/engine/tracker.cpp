@@ -1332,7 +1332,11 @@ double Tracker::reject_deforming_regions(const std::vector<FrameFeatures>& featu
   // flipped the solve onto the sliding skin for a frame (pet4 laser, eyebrow raise in a 17 deg
   // turn, frames 40-75: 1.38 mm with spikes of 2.6-4.7 mm, against 0.88 mm). Keeping also the
   // regions with too few points to tell (until they expire) gave 0.82 mm, but twice as many
-  // suspect frames after the raise.
+  // suspect frames after the raise. Nor does a region return after 10 sets in a row of an
+  // insignificant shift (chi^2 < 10): pet4 laser 300 frames with events, seed 8 0.27 -> 0.51 mm,
+  // seeds 6 / 7 unchanged. (Seed 7 keeps regions out, so its sets suspect and its map frozen,
+  // from the raise at frame 44 to the leave-pair transit at 222: each event starts within 30
+  // sets of the last, and regions in between keep reading significant 1-2 mm shifts.)
   {
     const auto back = region_shifts(corr, true);
     std::vector<std::pair<int64_t, int64_t>> still;
