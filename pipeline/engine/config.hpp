@@ -185,11 +185,12 @@ struct PoseConfig {
   double patch_warp_max_rotation_deg = 20;
   double patch_warp_normal_radius_m = 0.012;
   // Template tracking (Tracker::track_templates): in frames with fewer keypoint matches than
-  // template_tracking_below, or than half the recent sets' inliers, landmarks no keypoint matched in a camera are looked for by aligning
-  // their template around the solved pose's projection, accepted above the correlation
-  // template_tracking_min_zncc. Bare forehead (mri2): clinical 0.36 -> 0.20 mm, robot
-  // rotation steps 0.96 -> 0.42 mm (with template averaging). Not where keypoints are plentiful:
-  // pet4 clinical, 250-330 matches per frame, 0.025 -> 0.035 mm with it in every frame.
+  // template_tracking_below, or than half the recent sets' inliers, landmarks no keypoint
+  // matched in a camera are looked for by aligning their template around the solved pose's
+  // projection, accepted above the correlation template_tracking_min_zncc. Bare forehead
+  // (mri2): clinical 0.36 -> 0.20 mm, robot rotation steps 0.96 -> 0.42 mm (with template
+  // averaging). Not where keypoints are plentiful: pet4 clinical, 250-330 matches per frame,
+  // 0.025 -> 0.035 mm with it in every frame.
   bool template_tracking = true;
   double template_tracking_min_zncc = 0.6;
   int template_tracking_below = 200;
