@@ -1709,6 +1709,9 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // On the first pass's matches: they were taken around the prediction, so static scene was
   // matched where it is, while the second pass would look for it where a wrong pose put it.
   if (solved && !template_only && config_.database.separate_static_motion) separate_static_scene(corr, corr_feature, sol);
+  // The recent sets' median inlier count (0 while fewer than 5): the template-tracking trigger
+  // and the support-collapse gate below judge this set against it.
+  const int typical = typical_inliers();
   const auto outlier_fraction_of = [&] {
     return 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
   };
@@ -1739,8 +1742,7 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
     // collapse of support and lost (clinical seed 49: frames 31, 48, 53; 95 % tracked).
     const bool looks_rigid =
         nonrigid_regions_.empty() && outlier_fraction_of() < config_.pose.region_trigger_outlier_fraction;
-    const size_t typical = static_cast<size_t>(typical_inliers());
-    const bool sparse = corr.size() < size_t(config_.pose.template_tracking_below) || 2 * corr.size() < typical;
+    const bool sparse = corr.size() < size_t(config_.pose.template_tracking_below) || 2 * corr.size() < size_t(typical);
     if (sparse && looks_rigid) {
       std::vector<estimation::Correspondence> corr3 = corr;
       std::vector<std::array<int, 2>> corr_feature3 = corr_feature;
@@ -1812,7 +1814,6 @@ void Tracker::estimate_pose(int64_t frame, int64_t t_ns, std::vector<FrameFeatur
   // ~8 frames in any case.
   bool weak_support = false;
   {
-    const int typical = typical_inliers();
     recent_inliers_.push_back(sol.num_inliers);
     if (recent_inliers_.size() > 15) recent_inliers_.pop_front();
     if (typical > 0) {

@@ -5,6 +5,7 @@
 #include <cstdio>
 #include <cstdlib>
 #include <future>
+#include <numeric>
 #include <optional>
 #include <set>
 
@@ -221,7 +222,7 @@ TEST(TrackingIntegration, Mri2BareForeheadClinicalStaysCarriedByTemplates) {
   ASSERT_TRUE(dataset.ok()) << dataset.error().message;
   Tracker tracker(dataset->rig(), EngineConfig{});
   std::vector<size_t> sets(dataset->frame_sets.size());
-  for (size_t i = 0; i < sets.size(); ++i) sets[i] = i;
+  std::iota(sets.begin(), sets.end(), size_t{0});
   const auto r = track_sets(tracker, *dataset, sets);
   for (size_t i = 0; i < r.size(); ++i) {
     EXPECT_EQ(r[i].record.status, PoseStatus::ok) << "frame set " << i << ", flags " << r[i].record.flags;
