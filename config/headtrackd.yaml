@@ -166,6 +166,8 @@ pose:
   patch_search_px: 3
   # Gaussian pre-filter before sampling patches (0 = none) [px] range [0, 5]
   patch_blur_sigma: 0
+  # experimental: template alignment models a linear intensity ramp across the window besides gain and bias, so shading that changes as the head turns under fixed lights does not pull it (mri2 rotation steps rendered without sensor noise, seeds 41-50 median 0.138 -> 0.090 mm; with noise neutral, medians clinical / translation / rotation steps 0.088 / 0.126 / 0.120 -> 0.096 / 0.122 / 0.121 mm; pet4 laser with events seeds 6 / 7 / 8 0.25 / 0.34 / 0.27 -> 0.22 / 0.76 / 0.27 mm, seed 8 97.7 % tracked; README)
+  patch_illumination_ramp: false
   # template alignments with a lower correlation keep the detected position range [-1, 1]
   patch_min_zncc: 0.5
   # template alignments with a larger predicted uncertainty keep the detected position [px] range [0.01, 10]

@@ -87,6 +87,7 @@ void EngineConfig::register_into(ConfigSchema& s) {
   s.add("pose.patch_radius_px", &pose.patch_radius_px, 2, 20, "px", "template radius: (2r+1)^2 pixels");
   s.add("pose.patch_search_px", &pose.patch_search_px, 1, 10, "px", "largest correction of a detected position");
   s.add("pose.patch_blur_sigma", &pose.patch_blur_sigma, 0, 5, "px", "Gaussian pre-filter before sampling patches (0 = none)");
+  s.add("pose.patch_illumination_ramp", &pose.patch_illumination_ramp, "experimental: template alignment models a linear intensity ramp across the window besides gain and bias, so shading that changes as the head turns under fixed lights does not pull it (mri2 rotation steps rendered without sensor noise, seeds 41-50 median 0.138 -> 0.090 mm; with noise neutral, medians clinical / translation / rotation steps 0.088 / 0.126 / 0.120 -> 0.096 / 0.122 / 0.121 mm; pet4 laser with events seeds 6 / 7 / 8 0.25 / 0.34 / 0.27 -> 0.22 / 0.76 / 0.27 mm, seed 8 97.7 % tracked; README)");
   s.add("pose.patch_min_zncc", &pose.patch_min_zncc, -1, 1, "", "template alignments with a lower correlation keep the detected position");
   s.add("pose.patch_max_sigma_px", &pose.patch_max_sigma_px, 0.01, 10, "px", "template alignments with a larger predicted uncertainty keep the detected position");
   s.add("pose.patch_max_rotation_deg", &pose.patch_max_rotation_deg, 0, 180, "deg", "a template is used up to this head rotation since it was taken");

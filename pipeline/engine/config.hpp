@@ -172,6 +172,11 @@ struct PoseConfig {
   int patch_radius_px = 15;
   int patch_search_px = 3;           // largest correction of a SIFT position
   double patch_blur_sigma = 0;       // pre-filter before sampling patches
+  // Experimental: the alignment's photometric model also takes a linear intensity ramp across
+  // the window (PatchGeometry::illumination_ramp), for shading that changes as the head turns
+  // under lights fixed in the room. Off: neutral under sensor noise on mri2, and pet4 laser seed 7
+  // got worse (figures in config.cpp).
+  bool patch_illumination_ramp = false;
   double patch_min_zncc = 0.5;       // alignment accepted above this correlation
   double patch_max_sigma_px = 0.3;   // and below this predicted uncertainty
   double patch_max_rotation_deg = 5; // beyond this rotation since the template, SIFT positions

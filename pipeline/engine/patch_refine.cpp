@@ -79,6 +79,29 @@ bool normalise(std::vector<float>& v) {
   return true;
 }
 
+namespace {
+// Removes the least-squares plane a + b x + c y from a square window of side n (row-major). On a
+// square grid the centred x and y are orthogonal to each other and to the constant, so the
+// three projections are independent.
+void remove_ramp(float* v, int side) {
+  const double c = 0.5 * (side - 1);
+  double mean = 0, sx = 0, sy = 0, xx = 0;
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x) {
+      const double f = v[y * side + x];
+      mean += f;
+      sx += f * (x - c);
+      sy += f * (y - c);
+    }
+  for (int x = 0; x < side; ++x) xx += (x - c) * (x - c);
+  const double n = double(side) * side;
+  mean /= n;
+  const double bx = sx / (xx * side), by = sy / (xx * side);
+  for (int y = 0; y < side; ++y)
+    for (int x = 0; x < side; ++x)
+      v[y * side + x] = static_cast<float>(v[y * side + x] - mean - bx * (x - c) - by * (y - c));
+}
+}  // namespace
 
 PatchAlignment align_template(const float* templ, const uint8_t* patch, const PatchGeometry& g,
                               double min_zncc, double max_sigma_px) {
@@ -99,7 +122,13 @@ PatchAlignment align_template(const float* templ, const uint8_t* patch, const Pa
         gx[size_t(k)] = 0.5f * (full[size_t(c + 1)] - full[size_t(c - 1)]);
         gy[size_t(k)] = 0.5f * (full[size_t(c + T)] - full[size_t(c - T)]);
       }
-    // The interior itself at zero mean and unit variance, as the samples will be.
+    // The interior itself at zero mean (and ramp) and unit variance, as the samples will be. The
+    // gradients lose their ramp too: the residual lives where the projection keeps it.
+    if (g.illumination_ramp) {
+      remove_ramp(t.data(), n_side);
+      remove_ramp(gx.data(), n_side);
+      remove_ramp(gy.data(), n_side);
+    }
     double m = 0, v = 0;
     for (float x : t) m += x;
     m /= n;
@@ -141,6 +170,7 @@ PatchAlignment align_template(const float* templ, const uint8_t* patch, const Pa
       for (int x = 0; x < n_side; ++x)
         out[x] = w00 * r0[x] + w01 * r0[x + 1] + w10 * r1[x] + w11 * r1[x + 1];
     }
+    if (g.illumination_ramp) remove_ramp(s.data(), n_side);
     return normalise(s);
   };
   const double limit = g.search_px - 0.5;

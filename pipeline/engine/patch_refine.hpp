@@ -19,6 +19,10 @@ struct PatchGeometry {
   int template_radius = 7;  // template: (2r+1)^2 pixels
   int search_px = 3;        // extra border of the frame's patch: the largest correction
   double blur_sigma = 0;    // Gaussian pre-filter of the image before sampling (0 = none)
+  // Photometric model of align_template: gain and bias (false), or gain, bias and a linear
+  // intensity ramp across the window (true), so a change of shading across the patch (a head
+  // turning under lights fixed in the room) does not pull the alignment.
+  bool illumination_ramp = false;
   int template_size() const { return 2 * template_radius + 1; }
   int patch_size() const { return 2 * (template_radius + search_px) + 1; }
 };
@@ -53,7 +57,9 @@ struct PatchAlignment {
   double sigma_px = 0;  // predicted standard deviation of the offset (largest axis), from the residual
 };
 
-// Aligns `templ` inside `patch` (both from extract_patches' layout), starting at the centre.
+// Aligns `templ` inside `patch` (both from extract_patches' layout), starting at the centre,
+// with both windows normalised to zero mean (and zero ramp, geometry.illumination_ramp) and unit
+// variance.
 // Fails (ok = false) on flat templates, divergence, a correction beyond search_px - 0.5, a
 // correlation below min_zncc or a predicted uncertainty above max_sigma_px.
 PatchAlignment align_template(const float* templ, const uint8_t* patch, const PatchGeometry& geometry,

@@ -88,6 +88,7 @@ Tracker::Tracker(Rig rig, EngineConfig config)
   patch_geometry_.template_radius = config_.pose.patch_radius_px;
   patch_geometry_.search_px = config_.pose.patch_search_px;
   patch_geometry_.blur_sigma = config_.pose.patch_blur_sigma;
+  patch_geometry_.illumination_ramp = config_.pose.patch_illumination_ramp;
   volume_radius_m_ = config_.masks.volume_radius_m;
   if (config_.masks.volume == "auto") {
     volume_center_rig_ = convergence_point(rig_);

@@ -257,25 +257,32 @@ TEST(Daemon, WatchdogPingsStopWhenThePipelineStalls) {
                   set("pipeline.fault_stall_after_sets=3")}));
   NotifyListener notify(run.dir / "notify.sock");
   DaemonProcess d(run.args, {notify.env(), "WATCHDOG_USEC=1000000"}, run.dir / "log");
-  // From READY (the first frame set) the pose stage advances 3 sets, then stalls.
+  // From READY (the first frame set) the pose stage advances 3 sets, then stalls; on a loaded
+  // machine those sets take longer, so the test waits for the pings to stop (a fixed 5 s wait
+  // failed once under ctest -j2 with other work running).
   wait_for_notification(notify, "READY=1", 60s);
-  std::this_thread::sleep_for(5s);
-  const auto t_end = std::chrono::steady_clock::now();
+  auto last_ping = [&]() -> std::optional<std::chrono::steady_clock::time_point> {
+    std::optional<std::chrono::steady_clock::time_point> t;
+    for (const auto& m : notify.messages())
+      if (m.text.find("WATCHDOG=1") != std::string::npos) t = m.t;
+    return t;
+  };
+  const auto t_ready = std::chrono::steady_clock::now(), deadline = t_ready + 30s;
+  bool stopped = false;
+  while (!stopped && std::chrono::steady_clock::now() < deadline) {
+    std::this_thread::sleep_for(250ms);
+    const auto now = std::chrono::steady_clock::now();
+    // Frames keep coming but no pose leaves: no ping for twice WATCHDOG_USEC (systemd would
+    // kill and restart the service after WatchdogSec).
+    stopped = now - last_ping().value_or(t_ready) > 2000ms;
+  }
+  EXPECT_TRUE(stopped) << "watchdog still pinged while stalled";
+  EXPECT_FALSE(d.wait(10ms).has_value()) << "headtrackd exited while stalled\n" << d.log();
   d.signal(SIGTERM);
   ASSERT_TRUE(d.wait(5s).has_value()) << d.log();
-  const auto msgs = notify.messages();
   bool ready = false;
-  std::optional<std::chrono::steady_clock::time_point> last_ping;
-  for (const auto& m : msgs) {
-    ready |= m.text.find("READY=1") != std::string::npos;
-    if (m.text.find("WATCHDOG=1") != std::string::npos) last_ping = m.t;
-  }
+  for (const auto& m : notify.messages()) ready |= m.text.find("READY=1") != std::string::npos;
   EXPECT_TRUE(ready);
-  // Frames keep coming but no pose leaves: the pings must have stopped well before the end
-  // (systemd would kill and restart the service after WatchdogSec).
-  if (last_ping) {
-    EXPECT_GT(t_end - *last_ping, 2000ms) << "watchdog still pinged while stalled";
-  }
 }
 
 TEST(Daemon, SighupRebuildsOutputsAndRejectsEngineChanges) {

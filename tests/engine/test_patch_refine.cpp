@@ -211,6 +211,51 @@ TEST(PatchRefine, AWarpedPatchAlignsATurnedSurfaceWhereTranslationAloneIsBiased)
   EXPECT_EQ(std::count(warped.begin(), warped.end(), uint8_t{0}), long(warped.size()));
 }
 
+TEST(PatchRefine, TheRampModelAlignsThroughAShadingChangeThatBiasesGainAndBias) {
+  // The head turned under a fixed light: the patch is 6 % brighter on one side of the template
+  // and as much darker on the other (shading multiplies the texture), and moved by a sub-pixel
+  // amount. Gain and bias cannot take the ramp; the ramp model can.
+  PatchGeometry plain;
+  plain.template_radius = 15;
+  PatchGeometry ramp = plain;
+  ramp.illumination_ramp = true;
+  const Eigen::Vector2d d(0.31, -0.17);
+  double err_plain = 0, err_ramp = 0;
+  int n = 0;
+  for (uint32_t seed = 1; seed <= 20; ++seed) {
+    const Texture tex(seed);
+    const cv::Mat ref = tex.render(0, 0, 8.0);
+    cv::Mat cur;
+    tex.render(d.x(), d.y(), 8.0).convertTo(cur, CV_32F);
+    for (int y = 0; y < cur.rows; ++y)
+      for (int x = 0; x < cur.cols; ++x) cur.at<float>(y, x) *= static_cast<float>(1.0 + 0.004 * (x - 64) - 0.002 * (y - 64));
+    cur.convertTo(cur, CV_8U);
+    const PatchAlignment a = align(ref, cur, {64.f, 64.f}, plain, 0.0, 10.0);
+    const PatchAlignment b = align(ref, cur, {64.f, 64.f}, ramp, 0.0, 10.0);
+    ASSERT_TRUE(a.ok && b.ok) << seed;
+    err_plain += (a.offset - d).squaredNorm();
+    err_ramp += (b.offset - d).squaredNorm();
+    ++n;
+  }
+  err_plain = std::sqrt(err_plain / n);
+  err_ramp = std::sqrt(err_ramp / n);
+  printf("rms error gain+bias %.4f px, ramp %.4f px\n", err_plain, err_ramp);
+  EXPECT_LT(err_ramp, 0.5 * err_plain);
+  EXPECT_LT(err_ramp, 0.03);
+  // Without a shading change both models find the same shift.
+  const Texture tex(3);
+  const cv::Mat ref = tex.render(0, 0, 8.0), cur = tex.render(d.x(), d.y(), 8.0);
+  const PatchAlignment a = align(ref, cur, {64.f, 64.f}, plain), b = align(ref, cur, {64.f, 64.f}, ramp);
+  ASSERT_TRUE(a.ok && b.ok);
+  EXPECT_LT((a.offset - d).norm(), 0.03);
+  EXPECT_LT((b.offset - d).norm(), 0.03);
+  // A window that is nothing but a ramp has no texture left to align.
+  cv::Mat ramp_only(128, 128, CV_8U);
+  for (int y = 0; y < 128; ++y)
+    for (int x = 0; x < 128; ++x) ramp_only.at<uint8_t>(y, x) = static_cast<uint8_t>(60 + x + y / 2);
+  EXPECT_FALSE(align(ramp_only, ramp_only, {64.f, 64.f}, ramp).ok);
+}
+
 TEST(PatchRefine, RefusesFlatUnrelatedAndOutOfWindow) {
   const PatchGeometry g;
   const Texture tex(3);
