@@ -620,21 +620,21 @@ bool Tracker::track_by_templates(int64_t seen_since_frame, int64_t t_ns, const s
   opts.weighted_huber_px = config_.pose.weighted_huber_px;  // as for tracked templates on full frames
   estimation::solve_pose(cameras_, corr, *start, opts, workspace_, sol);
   if (!sol.ok()) return false;
-  std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
-  std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
-  const double typical = recent[recent.size() / 2];
+  const double typical = median_recent_inliers();
   const double outliers = 1.0 - double(sol.num_inliers) / double(std::max<size_t>(1, corr.size()));
   return sol.num_inliers >= config_.pose.min_inliers && sol.num_inliers >= kTemplateOnlyMinSupport * typical &&
          outliers < config_.pose.region_trigger_outlier_fraction && sol.rms_px <= config_.pose.max_rms_px &&
          !sol.ill_conditioned && !sol.insufficient_points;
 }
 
-int Tracker::typical_inliers() const {
-  if (recent_inliers_.size() < 5) return 0;
+int Tracker::median_recent_inliers() const {
+  if (recent_inliers_.empty()) return 0;
   std::vector<int> recent(recent_inliers_.begin(), recent_inliers_.end());
   std::nth_element(recent.begin(), recent.begin() + long(recent.size() / 2), recent.end());
   return recent[recent.size() / 2];
 }
+
+int Tracker::typical_inliers() const { return recent_inliers_.size() < 5 ? 0 : median_recent_inliers(); }
 
 estimation::PoseSolverOptions Tracker::solver_options() const {
   estimation::PoseSolverOptions o;

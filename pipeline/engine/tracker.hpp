@@ -294,7 +294,9 @@ class Tracker {
   void add_template(Landmark& l, int camera, const FrameFeatures& f, int feature,
                     const Eigen::Isometry3d& M) const;
   estimation::PoseSolverOptions solver_options() const;
-  // Median inliers of the last solved sets (recent_inliers_), 0 while fewer than 5 are known.
+  // Median inliers of the last solved sets (recent_inliers_; 0 when none), and the same as the
+  // support gates' reference: 0 while fewer than 5 are known.
+  int median_recent_inliers() const;
   int typical_inliers() const;
 
   Rig rig_;
