@@ -80,9 +80,9 @@ bool normalise(std::vector<float>& v) {
 }
 
 namespace {
-// Removes the least-squares plane a + b x + c y from a square window of side n (row-major). On a
-// square grid the centred x and y are orthogonal to each other and to the constant, so the
-// three projections are independent.
+// Removes the least-squares plane a + b x + c y from a square window (row-major, `side` pixels
+// a side). On a square grid the centred x and y are orthogonal to each other and to the
+// constant, so the three projections are independent.
 void remove_ramp(float* v, int side) {
   const double c = 0.5 * (side - 1);
   double mean = 0, sx = 0, sy = 0, xx = 0;

@@ -228,7 +228,8 @@ TEST(PatchRefine, TheRampModelAlignsThroughAShadingChangeThatBiasesGainAndBias) 
     cv::Mat cur;
     tex.render(d.x(), d.y(), 8.0).convertTo(cur, CV_32F);
     for (int y = 0; y < cur.rows; ++y)
-      for (int x = 0; x < cur.cols; ++x) cur.at<float>(y, x) *= static_cast<float>(1.0 + 0.004 * (x - 64) - 0.002 * (y - 64));
+      for (int x = 0; x < cur.cols; ++x)
+        cur.at<float>(y, x) *= static_cast<float>(1.0 + 0.004 * (x - 64) - 0.002 * (y - 64));
     cur.convertTo(cur, CV_8U);
     const PatchAlignment a = align(ref, cur, {64.f, 64.f}, plain, 0.0, 10.0);
     const PatchAlignment b = align(ref, cur, {64.f, 64.f}, ramp, 0.0, 10.0);
