@@ -85,7 +85,7 @@ namespace {
 // constant, so the three projections are independent.
 void remove_ramp(float* v, int side) {
   const double c = 0.5 * (side - 1);
-  double mean = 0, sx = 0, sy = 0, xx = 0;
+  double mean = 0, sx = 0, sy = 0;
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x) {
       const double f = v[y * side + x];
@@ -93,10 +93,10 @@ void remove_ramp(float* v, int side) {
       sx += f * (x - c);
       sy += f * (y - c);
     }
-  for (int x = 0; x < side; ++x) xx += (x - c) * (x - c);
-  const double n = double(side) * side;
-  mean /= n;
-  const double bx = sx / (xx * side), by = sy / (xx * side);
+  // Sum of (x - c)^2 over the window: side rows of side (side^2 - 1) / 12 (exact in doubles).
+  const double s = double(side), xx = s * s * (s * s - 1) / 12;
+  mean /= s * s;
+  const double bx = sx / xx, by = sy / xx;
   for (int y = 0; y < side; ++y)
     for (int x = 0; x < side; ++x)
       v[y * side + x] = static_cast<float>(v[y * side + x] - mean - bx * (x - c) - by * (y - c));
